@@ -1,0 +1,45 @@
+"""Errors that say which field, which value, and what was expected."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class UsvSalvageError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ParameterError(UsvSalvageError, ValueError):
+    """A parameter failed validation at construction time."""
+
+    def __init__(self, field: str, value: Any, expected: str, where: str = "") -> None:
+        self.field = field
+        self.value = value
+        self.expected = expected
+        self.where = where
+        prefix = f"{where}: " if where else ""
+        super().__init__(f"{prefix}field '{field}' = {value!r}: expected {expected}")
+
+
+class ScenarioError(UsvSalvageError, ValueError):
+    """A scenario file could not be read or a field in it is invalid."""
+
+    def __init__(self, source: str, field: str, problem: str) -> None:
+        self.source = source
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{source}: field '{field}': {problem}")
+
+
+class PathError(UsvSalvageError, ValueError):
+    """A path could not be built from the given geometry."""
+
+
+class MeasurementError(UsvSalvageError, ValueError):
+    """A sensor measurement was rejected (NaN, out of range)."""
+
+    def __init__(self, field: str, value: Any, expected: str) -> None:
+        self.field = field
+        self.value = value
+        self.expected = expected
+        super().__init__(f"measurement '{field}' = {value!r} rejected: expected {expected}")

@@ -1,0 +1,59 @@
+"""Paper experiments for `usv-salvage reproduce`: each runs scenarios, draws figures, and checks
+the paper's claims against this implementation's figures."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper, the paper's figure, ours, and whether it holds."""
+
+    text: str
+    paper: str
+    ours: str
+    holds: bool
+
+
+@dataclass
+class ExperimentOutcome:
+    title: str
+    figures: list[Path] = field(default_factory=list)
+    claims: list[Claim] = field(default_factory=list)
+    tables_md: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    summaries: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    title: str
+    run: Callable[[Path], ExperimentOutcome]
+
+
+# Modules contributing experiments, in report order. Each defines EXPERIMENTS: list[Experiment].
+EXPERIMENT_MODULES = (
+    "usv_salvage.experiments.controller",
+    "usv_salvage.experiments.paths",
+    "usv_salvage.experiments.target",
+    "usv_salvage.experiments.tuning",
+)
+
+
+def all_experiments() -> list[Experiment]:
+    found: list[Experiment] = []
+    for name in EXPERIMENT_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:  # that layer is not there yet
+                continue
+            raise
+        found.extend(module.EXPERIMENTS)
+    return found
