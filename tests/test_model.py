@@ -129,7 +129,9 @@ def test_no_thrust_boat_drifts_with_current(p):
     assert s[3] == pytest.approx(u_c, abs=0.05)
     # a boat already moving with the water, yawing, keeps drifting exactly with it
     cx, cy, psi = 0.4, -0.2, 0.3
-    start = [0, 0, psi, cx * math.cos(psi) + cy * math.sin(psi), -cx * math.sin(psi) + cy * math.cos(psi), 0.0]
+    u0 = cx * math.cos(psi) + cy * math.sin(psi)
+    v0 = -cx * math.sin(psi) + cy * math.cos(psi)
+    start = [0, 0, psi, u0, v0, 0.0]
     s = run_open_loop(p, 0.0, 0.0, 50.0, state=start, current=(cx, cy))
     np.testing.assert_allclose(s[:2], [cx * 50, cy * 50], atol=1e-9)
 

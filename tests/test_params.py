@@ -26,7 +26,8 @@ def test_bad_vessel_value_names_field_and_value(field, value, expected):
     with pytest.raises(ParameterError) as info:
         PAPER_SIM.replace(**{field: value})
     msg = str(info.value)
-    assert field in msg and expected in msg and repr(float(value) if not isinstance(value, str) else value) in msg
+    shown = repr(value if isinstance(value, str) else float(value))
+    assert field in msg and expected in msg and shown in msg
 
 
 def test_presets():
