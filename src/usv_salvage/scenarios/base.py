@@ -126,7 +126,7 @@ def _gains_from_section(sec: Section) -> ControllerGains:
     return ControllerGains(**values)
 
 
-def _read_vessel(sec: Section) -> VesselParams:
+def read_vessel(sec: Section) -> VesselParams:
     preset_name = sec.string("preset", "paper-sim")
     try:
         base = vessel_preset(preset_name)
@@ -159,7 +159,7 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
     substep_s = root.number("plant_substep_s", DEFAULT_PLANT_SUBSTEP_S, positive=True)
     if substep_s > dt_s:
         raise root.error("plant_substep_s", f"{substep_s} is longer than dt_control_s = {dt_s}")
-    vessel = _read_vessel(root.section("vessel", {}))
+    vessel = read_vessel(root.section("vessel", {}))
 
     init = root.section("initial_state", {})
     try:
