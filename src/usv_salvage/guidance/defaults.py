@@ -1,0 +1,48 @@
+"""The shipped parameters of every law: `data/guidance_defaults.toml`, written by
+``python -m usv_salvage.guidance.fairness`` (one procedure, the same budget for every law, on
+training paths that are not the paper's). Nothing here is tuned by hand."""
+
+from __future__ import annotations
+
+import tomllib
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from usv_salvage.errors import ParameterError
+
+DEFAULTS_RESOURCE = "guidance_defaults.toml"
+_META_TABLES = ("procedure", "objective")
+
+
+def defaults_path() -> Path:
+    return Path(str(resources.files("usv_salvage") / "data" / DEFAULTS_RESOURCE))
+
+
+def read_defaults_file(path: str | Path) -> dict[str, Any]:
+    """Parse a defaults file: one table per law name, plus [procedure] / [objective] metadata."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError("defaults_file", str(path), "an existing guidance defaults file "
+                             "(re-create it: python -m usv_salvage.guidance.fairness)",
+                             "guidance") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError("defaults_file", str(path), f"valid TOML ({exc})", "guidance") from None
+    return data
+
+
+@lru_cache(maxsize=1)
+def shipped_defaults() -> dict[str, Any]:
+    return read_defaults_file(defaults_path())
+
+
+def law_defaults(name: str, data: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The parameter table of one law (a copy)."""
+    data = shipped_defaults() if data is None else data
+    table = data.get(name)
+    if not isinstance(table, dict):
+        raise ParameterError(name, None, f"a [{name}] table in {defaults_path()}", "guidance defaults")
+    return dict(table)

@@ -1,0 +1,341 @@
+"""Fair baselines: every law's free parameters by ONE procedure with the SAME budget.
+
+    python -m usv_salvage.guidance.fairness --evaluations N --out FILE [--seed S] [--lookahead paper|free]
+
+Procedure (what ships in data/guidance_defaults.toml):
+1. Training paths, NOT the two reported ones, drawn with a fixed seed (`training_set`): cubic
+   polynomials y(x) through four random waypoints (x steps 300-500 m, y in [0, 300] m, tightest
+   radius >= 150 m) with the USV starting at rest up to 80 m beside the path start, heading within
+   45 deg of the path; and straight-plus-arc paths (straight 150-400 m, radius 300-800 m, turn
+   60-110 deg left or right) with the USV starting at rest up to 20 m beside the start. Vessel
+   paper-sim, Table 1 gains, 5 m/s, 0.1 s control period, plant sub-step 0.02 s.
+2. Objective: mean over the training paths of the cross-track RMSE (guidance.metrics: t = 0 until
+   the path end is reached); a run that diverges scores 1000 m.
+3. Search: Bayesian optimisation (bayes_opt; Gaussian process, expected improvement, seeded) with
+   the same number of evaluations for every law that has free parameters, over the box
+   `SEARCH_SPACES` (gains on a log scale), chosen before any result was seen. The first third
+   (at most 8) are seeded uniform random points. A point suggested twice counts against the budget
+   but is not re-simulated (the runs are deterministic). LOS has no free parameter when the
+   lookahead is the paper's (one evaluation, reported). The PLOS horizon is capped at 150 steps
+   (15 s) by the control-cycle budget (median <= 200 us), not by its objective.
+4. `--lookahead paper` (default, shipped): Delta = 13 m (Table 1) for LOS, ILOS, ALOS and PLOS;
+   AECLOS's lookahead bounds are its own free parameters. `--lookahead free`: Delta is a free
+   parameter of every law too (a sensitivity study; see the report).
+Paper values that are not free (beta bounds 15 deg, t_step 0.1 s, the segmentation of eq. 10)
+are never tuned. The compiled closed loop (guidance.closed_loop) runs the training paths, on
+`--workers` threads (the kernels release the GIL).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usv_salvage.guidance.closed_loop import run_closed_loop
+from usv_salvage.guidance.laws import LAW_CLASSES, PAPER_LOOKAHEAD_M, PARAM_CLASSES, PlosLaw
+from usv_salvage.guidance.metrics import cte_statistics
+from usv_salvage.params import PAPER_SIM, TABLE1_GAINS, ControllerGains, VesselParams
+from usv_salvage.paths import CubicPath, StraightArcPath
+from usv_salvage.paths import Path as GeoPath
+from usv_salvage.types import VesselState
+
+LAWS = ("los", "ilos", "aeclos", "alos", "plos")
+DIVERGED_PENALTY_M = 1000.0
+DEFAULT_SEED = 20250611
+DEFAULT_EVALUATIONS = 24
+DEFAULT_PATHS = 4
+SPEED_MPS = 5.0
+DT_S = 0.1
+
+
+@dataclass(frozen=True)
+class Dim:
+    """One search dimension: name in the law's parameters, bounds, log10 scale, integer."""
+
+    name: str
+    lo: float
+    hi: float
+    log: bool = False
+    integer: bool = False
+
+    def decode(self, z: float) -> float | int:
+        v = 10.0 ** z if self.log else z
+        return int(round(v)) if self.integer else float(v)
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (math.log10(self.lo), math.log10(self.hi)) if self.log else (self.lo, self.hi)
+
+
+# Boxes fixed before tuning (a priori ranges, wide around the usual values of each law).
+SEARCH_SPACES: dict[str, tuple[Dim, ...]] = {
+    "los": (),
+    "ilos": (Dim("sigma_mps", 0.01, 10.0, log=True),),
+    "alos": (Dim("adaptation_gain_1pms", 1e-5, 1e-1, log=True),),
+    "aeclos": (
+        Dim("lookahead_min_m", 4.0, 13.0),
+        Dim("lookahead_span_m", 0.0, 50.0),      # lookahead_max_m = lookahead_min_m + span
+        Dim("constraint_m", 5.0, 100.0, log=True),
+        Dim("adaptation_gain_1pm", 1e-4, 1.0, log=True),
+        Dim("beta_max_rad", math.radians(5.0), math.radians(60.0)),
+    ),
+    "plos": (Dim("horizon_steps", 10, 150, integer=True),),
+}
+FREE_LOOKAHEAD = Dim("lookahead_m", 13.0, 150.0)
+FREE_AECLOS_MIN = Dim("lookahead_min_m", 4.0, 150.0)
+
+
+@dataclass(frozen=True)
+class TrainingCase:
+    name: str
+    path: GeoPath
+    initial: VesselState
+    duration_s: float
+
+
+def _min_radius(path: GeoPath) -> float:
+    k = np.abs(path.sample(2000).curvature_1pm)
+    return float(1.0 / k.max()) if k.max() > 0 else math.inf
+
+
+def _start_beside(path: GeoPath, offset_m: float, heading_offset_rad: float) -> VesselState:
+    x, y, g = path.start_pose
+    return VesselState(x - offset_m * math.sin(g), y + offset_m * math.cos(g), g + heading_offset_rad)
+
+
+def training_set(n_paths: int = DEFAULT_PATHS, seed: int = DEFAULT_SEED) -> list[TrainingCase]:
+    """Half cubic polynomials, half straight-plus-arc paths (see the module docstring)."""
+    rng = np.random.default_rng(seed)
+    cases: list[TrainingCase] = []
+    for i in range(n_paths):
+        if i % 2 == 0:
+            while True:
+                xs = np.concatenate(([0.0], np.cumsum(rng.uniform(300.0, 500.0, 3))))
+                ys = rng.uniform(0.0, 300.0, 4)
+                path: GeoPath = CubicPath(np.column_stack([xs, ys]), method="polynomial")
+                if _min_radius(path) >= 150.0:
+                    break
+            init = _start_beside(path, rng.uniform(-80.0, 80.0), rng.uniform(-math.pi / 4, math.pi / 4))
+            name = f"cubic-{i}"
+        else:
+            turn = rng.uniform(math.radians(60.0), math.radians(110.0)) * rng.choice([-1.0, 1.0])
+            path = StraightArcPath((0.0, 0.0), rng.uniform(-math.pi, math.pi), rng.uniform(150.0, 400.0),
+                                   rng.uniform(300.0, 800.0), turn)
+            init = _start_beside(path, rng.uniform(-20.0, 20.0), 0.0)
+            name = f"arc-{i}"
+        cases.append(TrainingCase(name, path, init, path.length_m / SPEED_MPS * 1.25 + 60.0))
+    return cases
+
+
+def law_values(law: str, z: Sequence[float], lookahead: str) -> dict[str, Any]:
+    """Search point (in search coordinates) -> the law's parameter values."""
+    dims = search_dims(law, lookahead)
+    values: dict[str, Any] = {d.name: d.decode(v) for d, v in zip(dims, z, strict=True)}
+    if law == "aeclos":
+        values["lookahead_max_m"] = values["lookahead_min_m"] + values.pop("lookahead_span_m")
+    elif lookahead == "paper":
+        values["lookahead_m"] = PAPER_LOOKAHEAD_M
+    return values
+
+
+def search_dims(law: str, lookahead: str) -> tuple[Dim, ...]:
+    dims = SEARCH_SPACES[law]
+    if lookahead == "free":
+        if law == "aeclos":
+            dims = (FREE_AECLOS_MIN, *dims[1:])
+        else:
+            dims = (FREE_LOOKAHEAD, *dims)
+    return dims
+
+
+def build_law(law: str, values: dict[str, Any], vessel: VesselParams, gains: ControllerGains):
+    params = PARAM_CLASSES[law](**values)
+    return PlosLaw(params, vessel, gains) if law == "plos" else LAW_CLASSES[law](params)  # type: ignore[call-arg]
+
+
+def case_rmse(law: str, values: dict[str, Any], case: TrainingCase, vessel: VesselParams = PAPER_SIM,
+              gains: ControllerGains = TABLE1_GAINS) -> float:
+    run = run_closed_loop(build_law(law, values, vessel, gains), case.path, vessel, gains, case.initial,
+                          case.duration_s, SPEED_MPS, DT_S)
+    if not run.ok:
+        return DIVERGED_PENALTY_M
+    stats = cte_statistics(run.cross_track_m, run.s_m, case.path.length_m, DT_S)
+    return min(stats["cte_rmse_m"], DIVERGED_PENALTY_M) if stats["finite"] else DIVERGED_PENALTY_M
+
+
+def objective(law: str, values: dict[str, Any], cases: Sequence[TrainingCase],
+              pool: ThreadPoolExecutor | None = None) -> tuple[float, list[float]]:
+    """Mean cross-track RMSE over the training paths (and the per-path values)."""
+    if pool is None:
+        per = [case_rmse(law, values, c) for c in cases]
+    else:
+        per = list(pool.map(lambda c: case_rmse(law, values, c), cases))
+    return float(np.mean(per)), per
+
+
+@dataclass
+class LawResult:
+    law: str
+    values: dict[str, Any]
+    objective_m: float
+    per_path_m: list[float]
+    evaluations: int
+    seconds: float
+
+
+def tune_law(law: str, evaluations: int, cases: Sequence[TrainingCase], seed: int, lookahead: str,
+             pool: ThreadPoolExecutor | None, tick: Callable[[str, float], None]) -> LawResult:
+    t0 = time.perf_counter()
+    dims = search_dims(law, lookahead)
+    if not dims:
+        values = law_values(law, [], lookahead)
+        obj, per = objective(law, values, cases, pool)
+        tick(law, obj)
+        return LawResult(law, values, obj, per, 1, time.perf_counter() - t0)
+
+    from bayes_opt import BayesianOptimization, acquisition
+
+    keys = [f"z{i}" for i in range(len(dims))]
+    opt = BayesianOptimization(
+        f=None, pbounds={k: d.bounds for k, d in zip(keys, dims, strict=True)}, random_state=seed,
+        verbose=0, allow_duplicate_points=True,
+        acquisition_function=acquisition.ExpectedImprovement(xi=0.01),
+    )
+    n_init = max(2, min(evaluations // 3, 8))
+    rng = np.random.default_rng(seed)
+    best: tuple[float, dict[str, Any], list[float]] = (math.inf, {}, [])
+    cache: dict[tuple, tuple[float, list[float]]] = {}
+    for i in range(evaluations):
+        if i < n_init:  # seeded space-filling start: uniform random points in the box
+            point = {k: float(rng.uniform(*d.bounds)) for k, d in zip(keys, dims, strict=True)}
+        else:
+            point = opt.suggest()
+        values = law_values(law, [point[k] for k in keys], lookahead)
+        key = tuple(sorted(values.items()))
+        if key not in cache:  # a repeated point counts against the budget but is not re-run
+            cache[key] = objective(law, values, cases, pool)
+        obj, per = cache[key]
+        with contextlib.redirect_stdout(io.StringIO()):  # bayes_opt prints about duplicates
+            opt.register(params=point, target=-obj)
+        if obj < best[0]:
+            best = (obj, values, per)
+        tick(law, best[0])
+    return LawResult(law, best[1], best[0], best[2], evaluations, time.perf_counter() - t0)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(float(f"{v:.6g}"))
+    if isinstance(v, str):
+        return '"' + v.replace('"', '\\"') + '"'
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    raise TypeError(type(v))
+
+
+def write_defaults(path: Path, results: dict[str, LawResult], meta: dict[str, Any]) -> None:
+    lines = [
+        "# Guidance-law parameters shipped as make_guidance defaults.",
+        "# Written by: python -m usv_salvage.guidance.fairness " + meta["command"],
+        "# One procedure, the same budget for every law, training paths that are not the reported",
+        "# ones (see usv_salvage/guidance/fairness.py). Do not edit by hand: re-run the procedure.",
+        "",
+        "[procedure]",
+    ]
+    for key, value in meta.items():
+        lines.append(f"{key} = {_fmt(value)}")
+    lines += ["", "[objective]  # mean cross-track RMSE over the training paths (m)"]
+    for law, r in results.items():
+        lines.append(f"{law} = {_fmt(r.objective_m)}")
+    for law, r in results.items():
+        lines += ["", f"[{law}]"]
+        for key, value in r.values.items():
+            lines.append(f"{key} = {_fmt(value)}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def run_procedure(evaluations: int = DEFAULT_EVALUATIONS, out: Path | None = None, seed: int = DEFAULT_SEED,
+                  n_paths: int = DEFAULT_PATHS, laws: Sequence[str] = LAWS, lookahead: str = "paper",
+                  workers: int = 2, progress: bool = True) -> dict[str, LawResult]:
+    from usv_salvage.progress import progress_bar
+
+    if evaluations < 1:
+        raise ValueError(f"--evaluations = {evaluations}: expected >= 1")
+    cases = training_set(n_paths, seed)
+    t0 = time.perf_counter()
+    total = sum(evaluations if search_dims(law, lookahead) else 1 for law in laws)
+    results: dict[str, LawResult] = {}
+    pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 else None
+    try:
+        with progress_bar(total, "fair tuning", disable=not progress) as bar:
+            def tick(law: str, best: float) -> None:
+                bar.update(1)
+                bar.set_postfix(law=law, best_rmse_m=f"{best:.3f}")
+
+            for law in laws:
+                results[law] = tune_law(law, evaluations, cases, seed, lookahead, pool, tick)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    runtime = time.perf_counter() - t0
+    if out is not None:
+        meta = {
+            "command": f"--evaluations {evaluations} --seed {seed} --paths {n_paths} --lookahead {lookahead}",
+            "method": "bayes_opt GP + expected improvement (xi = 0.01), seeded random start",
+            "evaluations_per_law": evaluations,
+            "seed": seed,
+            "lookahead": lookahead,
+            "objective": "mean over training paths of cross-track RMSE (t = 0 to path end), m",
+            "training_paths": [c.name for c in cases],
+            "runtime_s": round(runtime, 1),
+        }
+        write_defaults(Path(out), results, meta)
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m usv_salvage.guidance.fairness",
+                                 description=__doc__.split("\n")[0])
+    ap.add_argument("--evaluations", type=int, default=DEFAULT_EVALUATIONS,
+                    help="objective evaluations per law")
+    ap.add_argument("--out", type=Path, default=None, help="defaults file to write (TOML)")
+    ap.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    ap.add_argument("--paths", type=int, default=DEFAULT_PATHS, help="number of training paths")
+    ap.add_argument("--laws", default=",".join(LAWS))
+    ap.add_argument("--lookahead", choices=("paper", "free"), default="paper")
+    ap.add_argument("--workers", type=int, default=2, help="threads running training paths")
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args(argv)
+    laws = [s.strip() for s in args.laws.split(",") if s.strip()]
+    for law in laws:
+        if law not in LAWS:
+            ap.error(f"--laws: {law!r} is not one of {', '.join(LAWS)}")
+    t0 = time.perf_counter()
+    results = run_procedure(args.evaluations, args.out, args.seed, args.paths, laws, args.lookahead,
+                            args.workers, not args.quiet)
+    for law, r in results.items():
+        vals = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.values.items())
+        print(f"{law:7s} objective {r.objective_m:8.3f} m  ({r.evaluations} evaluations, "
+              f"{r.seconds:5.1f} s)  {vals}")
+    print(f"total {time.perf_counter() - t0:.1f} s" + (f"; wrote {args.out}" if args.out else ""))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
