@@ -5,9 +5,29 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from usv_salvage._jit import njit
 from usv_salvage.controller import HeadingSpeedController
 from usv_salvage.params import check_finite, check_nonnegative
 from usv_salvage.types import ControlOutput
+
+# A signal packed into one row of floats, so that compiled loops (batch) evaluate the very same
+# arithmetic as Signal.__call__ does.
+SIG_TYPE, SIG_VALUE, SIG_AMPLITUDE, SIG_OMEGA, SIG_STEP_TIME, SIG_STEP_VALUE = range(6)
+SIGNAL_WIDTH = 6
+SIGNAL_CODES = {"constant": 0.0, "sine": 1.0, "step": 2.0}
+
+
+@njit
+def signal_value(sig, t_s):
+    """Value of a packed reference signal at t_s."""
+    code = sig[SIG_TYPE]
+    if code == 1.0:
+        return sig[SIG_VALUE] + sig[SIG_AMPLITUDE] * math.sin(sig[SIG_OMEGA] * t_s)
+    if code == 2.0:
+        return sig[SIG_STEP_VALUE] if t_s >= sig[SIG_STEP_TIME] else sig[SIG_VALUE]
+    return sig[SIG_VALUE]
 
 
 @dataclass(frozen=True)
@@ -27,13 +47,16 @@ class Signal:
         for name in ("value", "amplitude", "omega_radps", "step_value"):
             check_finite("signal", name, getattr(self, name))
         check_nonnegative("signal", "step_time_s", self.step_time_s)
+        object.__setattr__(self, "_row", np.array(
+            [SIGNAL_CODES[self.type], self.value, self.amplitude, self.omega_radps,
+             self.step_time_s, self.step_value]))
+
+    def as_row(self) -> np.ndarray:
+        """This signal packed for `signal_value` (and the compiled batch loops)."""
+        return self._row.copy()
 
     def __call__(self, t_s: float) -> float:
-        if self.type == "sine":
-            return self.value + self.amplitude * math.sin(self.omega_radps * t_s)
-        if self.type == "step":
-            return self.step_value if t_s >= self.step_time_s else self.value
-        return self.value
+        return float(signal_value.py_func(self._row, float(t_s)))
 
 
 class ReferenceTracking:

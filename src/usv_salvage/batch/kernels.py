@@ -20,11 +20,7 @@ import numpy as np
 from usv_salvage._jit import njit
 from usv_salvage.controller import N_CONTROLLER_STATE, controller_step
 from usv_salvage.model import actuate_propeller, advance_components
-
-# Packed reference signal: one row of SIGNAL_WIDTH floats (see reference.Signal).
-SIG_TYPE, SIG_VALUE, SIG_AMPLITUDE, SIG_OMEGA, SIG_STEP_TIME, SIG_STEP_VALUE = range(6)
-SIGNAL_WIDTH = 6
-SIGNAL_CODES = {"constant": 0.0, "sine": 1.0, "step": 2.0}
+from usv_salvage.reference import signal_value
 
 # Per-vessel summary metrics (columns of the `metrics` array).
 M_HEADING_ERR_MAX, M_HEADING_ERR_SUMSQ, M_SPEED_ERR_MAX, M_N_METRIC, M_N_SATURATED = range(5)
@@ -34,17 +30,6 @@ N_METRICS = 5
 STATUS_OK = 0
 STATUS_NONFINITE_STATE = 1
 STATUS_NONFINITE_COMMAND = 2
-
-
-@njit
-def signal_value(sig, t_s):
-    """Value of a packed reference signal at t_s; the same arithmetic as reference.Signal."""
-    code = sig[SIG_TYPE]
-    if code == 1.0:
-        return sig[SIG_VALUE] + sig[SIG_AMPLITUDE] * math.sin(sig[SIG_OMEGA] * t_s)
-    if code == 2.0:
-        return sig[SIG_STEP_VALUE] if t_s >= sig[SIG_STEP_TIME] else sig[SIG_VALUE]
-    return sig[SIG_VALUE]
 
 
 @njit

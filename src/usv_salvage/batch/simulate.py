@@ -27,15 +27,13 @@ from usv_salvage.batch.kernels import (
     M_N_SATURATED,
     M_SPEED_ERR_MAX,
     N_METRICS,
-    SIGNAL_CODES,
-    SIGNAL_WIDTH,
     STATUS_OK,
     batch_loop,
     batch_loop_parallel,
 )
 from usv_salvage.errors import ParameterError
 from usv_salvage.params import GAIN_NAMES, TABLE1_GAINS, ControllerGains, VesselParams
-from usv_salvage.reference import Signal
+from usv_salvage.reference import SIGNAL_WIDTH, Signal
 from usv_salvage.sim import SimResult, VesselPlant
 from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
 
@@ -44,10 +42,7 @@ STATUS_NAMES = {0: "ok", 1: "non-finite state", 2: "non-finite command"}
 
 def signal_row(sig: Signal) -> np.ndarray:
     """A reference.Signal packed into the row the compiled loop evaluates."""
-    row = np.empty(SIGNAL_WIDTH)
-    row[:] = (SIGNAL_CODES[sig.type], sig.value, sig.amplitude, sig.omega_radps, sig.step_time_s,
-              sig.step_value)
-    return row
+    return sig.as_row()
 
 
 def signal_table(signals: Signal | Sequence[Signal] | np.ndarray, n: int, name: str) -> np.ndarray:
