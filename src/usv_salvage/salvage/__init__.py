@@ -1,0 +1,68 @@
+"""Salvage target tracking (STT, Liu et al. 2025, sections 2.1, 3.2, 3.4): key-point guidance,
+speed planning, target estimation, the phase machine and a controller a real boat can run.
+
+    from usv_salvage.params import PAPER_SIM
+    from usv_salvage.salvage import SalvageController, SalvageParams
+
+    ctrl = SalvageController(PAPER_SIM, SalvageParams(workspace_radius_m=6.25))
+    out = ctrl.update(t_s, nav, bearing_rad, range_m)   # -> ControlOutput (propellers, phase, ...)
+
+Modules: `keypoint` (eqs. 18-19 geometry, the speed-limiting factor; compiled kernels),
+`terminal` (stationary three-stage plan and moving-target speed law), `speed` (reference slew
+and thrust feed-forward), `estimator` (target position/velocity Kalman filter), `stt` (the
+phase machine), `rapid` (rapid-approach planning), `controller` (`SalvageController`),
+`params` (`SalvageParams`, `EstimatorParams`). Each module's docstring states its decisions.
+"""
+
+from usv_salvage.salvage.controller import REJECT_CODES, SalvageController
+from usv_salvage.salvage.estimator import TargetEstimator
+from usv_salvage.salvage.keypoint import (
+    body_offset,
+    in_starboard_workspace,
+    inside_hull,
+    moving_aim_point,
+    moving_heading,
+    moving_keypoint,
+    paper_distance_error,
+    projected_distance_error,
+    speed_limit_factor,
+    stationary_heading,
+    tangent_point,
+)
+from usv_salvage.salvage.params import EstimatorParams, SalvageParams, max_thrust_accel_mps2
+from usv_salvage.salvage.rapid import RapidApproach, plan_end_pose, predicted_intercept
+from usv_salvage.salvage.speed import SpeedSlew, thrust_feedforward_rps
+from usv_salvage.salvage.stt import Phase, PhaseInputs, PhaseMachine, Transition
+from usv_salvage.salvage.terminal import Stage, TerminalCommand, TerminalGuidance
+
+__all__ = [
+    "REJECT_CODES",
+    "EstimatorParams",
+    "Phase",
+    "PhaseInputs",
+    "PhaseMachine",
+    "RapidApproach",
+    "SalvageController",
+    "SalvageParams",
+    "SpeedSlew",
+    "Stage",
+    "TargetEstimator",
+    "TerminalCommand",
+    "TerminalGuidance",
+    "Transition",
+    "body_offset",
+    "in_starboard_workspace",
+    "inside_hull",
+    "max_thrust_accel_mps2",
+    "moving_aim_point",
+    "moving_heading",
+    "moving_keypoint",
+    "paper_distance_error",
+    "plan_end_pose",
+    "predicted_intercept",
+    "projected_distance_error",
+    "speed_limit_factor",
+    "stationary_heading",
+    "tangent_point",
+    "thrust_feedforward_rps",
+]

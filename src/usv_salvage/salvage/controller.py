@@ -1,0 +1,407 @@
+"""`SalvageController`: the whole STT algorithm as one object a real boat can run.
+
+Each control period it takes what the boat measures -- own position (RTK), heading, surge/sway
+speed and yaw rate (IMU), the target's bearing and range from perception (or None when not
+seen) -- and returns left/right propeller speed commands, its phase and diagnostics. It needs no
+simulator; it is also the `ControlSystem` the simulator runs (`reset()`, `step(obs, dt_s)`).
+
+    ctrl = SalvageController(PAPER_SIM, SalvageParams(workspace_radius_m=6.25))
+    out = ctrl.update(t_s, nav, bearing_rad, range_m)      # nav: VesselState or alike
+    send(out.propellers.n_left_rps, out.propellers.n_right_rps)
+
+Conventions and decisions (tested in tests/test_salvage_controller.py):
+- Bearing frames (`SalvageParams.bearing_frame`, or `bearing_frame=` per call):
+  "global" = counter-clockwise from east (the simulator's `Observation` always uses this);
+  "body" = relative to the bow, counter-clockwise (positive to port, the body frame of this
+  package, x forward / y to port); "body_cw" = relative to the bow, clockwise (positive to
+  starboard, the usual camera/lidar convention in NED). Range is from the body origin.
+- A target observation that cannot be a measurement (NaN or infinite bearing or range, range
+  < 0 or > `max_range_m`, a bearing without a range) is *rejected*: treated exactly as a
+  missing observation, reported in the diagnostics (`obs_rejected` = 1, `reject_code`, see
+  `REJECT_CODES`) and in `last_rejection` (a `MeasurementError` saying field, value and what was
+  expected). It is never raised: perception glitches are routine, and the lost-target timeout
+  handles a persistent failure safely. An observation the estimator's gate rejects as an
+  outlier is reported the same way (code 5).
+- Invalid own navigation (non-finite x, y, psi, u, v or r) or an invalid control interval
+  (dt <= 0, non-finite, > `max_dt_s`) raises `MeasurementError`: without its own state the
+  controller cannot compute anything meaningful. The call changes nothing (except that a later
+  time stamp becomes the reference for the next dt, so one late call does not lock it out);
+  the caller should command zero propeller speed (`SalvageController.STOP`).
+- A missing observation keeps the last estimate, propagated with the estimated velocity, for
+  `lost_timeout_s`; then the phase is TARGET_LOST and the propeller commands are zero until the
+  target is seen again (the estimator then restarts from that observation, and the phase is
+  chosen by distance as at the start). Before the first observation the phase is WAITING (zero
+  commands too).
+- A target faster than the boat can go is chased at the phase's speed cap; the diagnostic
+  `target_outrunning` is 1 while the estimated target speed exceeds that cap. Nothing else
+  changes; no NaN can come out (every output is checked finite).
+- No NaN ever leaves `update`/`step`: the outputs are checked, and a non-finite value would be a
+  bug reported as FloatingPointError.
+
+How each phase drives the propellers:
+- RAPID_APPROACH: `rapid.RapidApproach` (Dubins path to the predicted interception, PLOS at
+  u_max through `guidance.PathFollowingSystem`), the Table 1 PID as it is.
+- BRAKING: both propellers at -n_max (the paper's full reverse).
+- TERMINAL_TRACKING / HOLDING: `terminal.TerminalGuidance` gives (psi_d, u_d) or a brake; then,
+  decisions measured on paper-sim (see `speed` and the comments in `_terminal`): the speed
+  reference is slewed (in the water frame) and a thrust feed-forward is added to both propellers;
+  the heading reference is rate-limited to `heading_rate_max_radps` (0.2 rad/s, about the peak
+  turn rate of the 0.9 rad turn in place of Fig. 16); the heading integral only accumulates
+  within `heading_integral_band_rad` of the reference (integral separation); the PID's
+  integrators are reset when a stage starts from rest (ALIGN -> APPROACH, BRAKE -> HOLD).
+- WAITING / TARGET_LOST: zero propeller commands.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from usv_salvage.angles import wrap_angle
+from usv_salvage.controller import C_INT_PSI, HeadingSpeedController
+from usv_salvage.errors import MeasurementError, ParameterError
+from usv_salvage.model import actuate_propeller
+from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams
+from usv_salvage.salvage import keypoint as kp
+from usv_salvage.salvage.estimator import TargetEstimator
+from usv_salvage.salvage.params import BEARING_FRAMES, SalvageParams, max_thrust_accel_mps2
+from usv_salvage.salvage.rapid import RapidApproach
+from usv_salvage.salvage.speed import (
+    SpeedSlew,
+    speed_after_release_mps,
+    stopping_distance_m,
+    thrust_feedforward_rps,
+)
+from usv_salvage.salvage.stt import Phase, PhaseInputs, PhaseMachine, Transition
+from usv_salvage.salvage.terminal import Stage, TerminalGuidance
+from usv_salvage.sim.simulator import Observation
+from usv_salvage.types import ControlOutput, PropellerCommand, VesselState
+
+REJECT_CODES = {
+    0: "accepted (or no observation)",
+    1: "bearing and range must come together",
+    2: "bearing not finite",
+    3: "range not finite",
+    4: "range out of [0, max_range_m]",
+    5: "outlier (estimator gate)",
+}
+_NAV_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
+
+
+class SalvageController:
+    """The STT algorithm (rapid approach, braking, terminal tracking, holding) as one object."""
+
+    STOP = PropellerCommand(0.0, 0.0, False)
+
+    def __init__(self, vessel: VesselParams, params: SalvageParams | None = None,
+                 gains: ControllerGains = TABLE1_GAINS, guidance_law: str = "plos",
+                 guidance_overrides: Mapping[str, Any] | None = None) -> None:
+        self.vessel = vessel
+        self.params = params if params is not None else SalvageParams()
+        self.gains = gains
+        pr = self.params
+        if pr.aux_radius_m <= 0.5 * vessel.beam_m:
+            raise ParameterError("workspace_radius_m", pr.workspace_radius_m,
+                                 f"an auxiliary circle R_s = {pr.aux_radius_m:.3f} m wider than half "
+                                 f"the beam ({0.5 * vessel.beam_m:.3f} m): the key point would be "
+                                 "inside the hull",
+                                 "salvage")
+        self._p = vessel.as_array()
+        self.controller = HeadingSpeedController(vessel, gains)
+        self.estimator = TargetEstimator(pr.estimator)
+        self.machine = PhaseMachine(pr.terminal_switch_m(vessel), pr.rapid_resume_m(vessel),
+                                    pr.braking_exit_speed_mps, pr.capture_confirm_s,
+                                    pr.release_confirm_s, pr.rapid_approach_enabled)
+        self.terminal = TerminalGuidance(vessel, pr)
+        self.rapid = (RapidApproach(vessel, gains, pr, self.controller, guidance_law,
+                                    dict(guidance_overrides or {}))
+                      if pr.rapid_approach_enabled else None)
+        accel = pr.speed_slew_fraction * max_thrust_accel_mps2(vessel)
+        self.slew = SpeedSlew(accel, accel)
+        self.reset()
+
+    # --- state ---------------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.estimator.reset()
+        self.machine.reset()
+        self.terminal.reset()
+        if self.rapid is not None:
+            self.rapid.reset()
+        self.slew.reset()
+        self._t_prev: float | None = None
+        self._time_since_seen_s = math.inf
+        self._n_left = 0.0
+        self._n_right = 0.0
+        self._slew_valid = False
+        self._psi_ref = 0.0
+        self.last_rejection: MeasurementError | None = None
+        self.last_output: ControlOutput | None = None
+
+    @property
+    def phase(self) -> Phase:
+        return self.machine.phase
+
+    @property
+    def stage(self) -> Stage:
+        return self.terminal.stage
+
+    @property
+    def transitions(self) -> list[Transition]:
+        return list(self.machine.transitions)
+
+    # --- the two entry points --------------------------------------------------------------------
+
+    def step(self, obs: Observation, dt_s: float) -> ControlOutput:
+        """ControlSystem interface: the Observation's bearing is global (simulator contract)."""
+        return self._step(obs.t_s, obs.vessel, obs.target_bearing_rad, obs.target_range_m,
+                          dt_s, "global")
+
+    def update(self, t_s: float, nav: Any, bearing_rad: float | None = None,
+               range_m: float | None = None, *, dt_s: float | None = None,
+               bearing_frame: str | None = None) -> ControlOutput:
+        """One control period for a real boat.
+
+        nav: anything with x_m, y_m, psi_rad, u_mps, v_mps, r_radps (VesselState, a dataclass, a
+        namedtuple). bearing/range: the target as perception sees it, or None. dt_s defaults to
+        the time since the previous call (`nominal_dt_s` on the first call).
+        """
+        if not _finite(t_s):
+            raise MeasurementError("t_s", t_s, "a finite time stamp")
+        frame = self.params.bearing_frame if bearing_frame is None else bearing_frame
+        if frame not in BEARING_FRAMES:
+            raise MeasurementError("bearing_frame", frame, f"one of {list(BEARING_FRAMES)}")
+        if dt_s is None:
+            dt_s = self.params.nominal_dt_s if self._t_prev is None else float(t_s) - self._t_prev
+        return self._step(float(t_s), nav, bearing_rad, range_m, dt_s, frame)
+
+    # --- the control period --------------------------------------------------------------------
+
+    def _check_inputs(self, t_s: float, nav: Any, dt_s: Any) -> VesselState:
+        values = {}
+        for name in _NAV_FIELDS:
+            value = getattr(nav, name, None)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise MeasurementError(f"nav.{name}", value, "a finite number")
+            values[name] = float(value)
+        if not (isinstance(dt_s, int | float) and math.isfinite(dt_s)
+                and 0.0 < dt_s <= self.params.max_dt_s):
+            if self._t_prev is None or t_s > self._t_prev:
+                self._t_prev = t_s
+            raise MeasurementError("dt_s", dt_s, f"a control interval in (0, {self.params.max_dt_s}] s")
+        return nav if isinstance(nav, VesselState) else VesselState(**values)
+
+    def _target_observation(self, nav: VesselState, bearing: Any, rng: Any, frame: str
+                            ) -> tuple[float, float] | None:
+        """The validated global (bearing, range), or None (missing or rejected)."""
+        self._reject_code = 0
+        self.last_rejection = None
+        if bearing is None and rng is None:
+            return None
+        err: MeasurementError | None = None
+        if bearing is None or rng is None:
+            self._reject_code = 1
+            err = MeasurementError("target_range_m" if rng is None else "target_bearing_rad", None,
+                                   "bearing and range together (or both None)")
+        elif not _finite(bearing):
+            self._reject_code = 2
+            err = MeasurementError("target_bearing_rad", bearing, "a finite angle in rad")
+        elif not _finite(rng):
+            self._reject_code = 3
+            err = MeasurementError("target_range_m", rng, "a finite range in m")
+        elif not 0.0 <= float(rng) <= self.params.max_range_m:
+            self._reject_code = 4
+            err = MeasurementError("target_range_m", rng, f"a range in [0, {self.params.max_range_m}] m")
+        if err is not None:
+            self.last_rejection = err
+            return None
+        b = float(bearing)
+        if frame == "body":
+            b = nav.psi_rad + b
+        elif frame == "body_cw":
+            b = nav.psi_rad - b
+        return wrap_angle(b), float(rng)
+
+    def _step(self, t_s: float, nav_in: Any, bearing: Any, rng: Any, dt_s: Any, frame: str
+              ) -> ControlOutput:
+        nav = self._check_inputs(t_s, nav_in, dt_s)
+        dt_s = float(dt_s)
+        self._t_prev = t_s
+        pr = self.params
+        meas = self._target_observation(nav, bearing, rng, frame)
+
+        est = self.estimator
+        est.predict(dt_s)
+        seen = False
+        if meas is not None and self._time_since_seen_s > pr.lost_timeout_s:
+            # Re-acquired after the timeout: the propagated estimate is stale, start afresh.
+            est.reset()
+        if meas is not None:
+            if est.update(nav.x_m, nav.y_m, meas[0], meas[1]):
+                seen = True
+            else:
+                self._reject_code = 5
+                self.last_rejection = MeasurementError(
+                    "target", meas, f"within {pr.estimator.gate_sigma} sigma of the estimate "
+                    f"(was {est.last_innovation_sigma:.1f} sigma)")
+        self._time_since_seen_s = 0.0 if seen else self._time_since_seen_s + dt_s
+        has_estimate = est.initialized and self._time_since_seen_s <= pr.lost_timeout_s + 1e-9
+
+        target_xy = est.position_m
+        target_v = est.velocity_mps
+        water_v = target_v if pr.water_velocity_model == "target_drift" else (0.0, 0.0)
+        ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
+        water_speed = nav.u_mps - (water_v[0] * ch + water_v[1] * sh)
+        # BRAKING ends on the speed the boat would keep once the reversed propellers spin back.
+        brake_speed = water_speed
+        if self.machine.phase is Phase.BRAKING:
+            brake_speed = min(water_speed, speed_after_release_mps(
+                water_speed, self._n_left, self._n_right, self._p, 0.05))
+        distance = math.hypot(target_xy[0] - nav.x_m, target_xy[1] - nav.y_m)
+        captured = bool(has_estimate and kp.in_starboard_workspace(
+            nav.x_m, nav.y_m, nav.psi_rad, target_xy[0], target_xy[1], pr.workspace_radius_m))
+
+        before = self.machine.phase
+        phase = self.machine.update(PhaseInputs(t_s, has_estimate, distance, brake_speed, captured))
+        if phase is not before:
+            self._enter(phase, before, t_s, nav, target_xy, target_v, water_v)
+
+        diag: dict[str, float] = {}
+        cap = 0.0
+        if phase in (Phase.WAITING, Phase.TARGET_LOST):
+            cmd, psi_d, u_d = self.STOP, nav.psi_rad, 0.0
+        elif phase is Phase.RAPID_APPROACH:
+            obs = Observation(t_s, nav, *(meas if meas is not None else (None, None)))
+            out = self.rapid.step(obs, t_s, nav, target_xy, target_v, dt_s)  # type: ignore[union-attr]
+            cmd, psi_d, u_d = out.propellers, out.psi_d_rad, out.u_d_mps
+            diag.update(out.diagnostics)
+            cap = pr.rapid_speed_mps
+            self._slew_valid = False
+        elif phase is Phase.BRAKING:
+            n_max = self.vessel.n_max_rps
+            cmd, psi_d, u_d = PropellerCommand(-n_max, -n_max, True), nav.psi_rad, 0.0
+            cap = pr.rapid_speed_mps
+            self._slew_valid = False
+        else:
+            cmd, psi_d, u_d, diag_t = self._terminal(nav, target_xy, target_v, water_v, dt_s)
+            diag.update(diag_t)
+            cap = pr.terminal_speed_max_mps
+
+        self._n_left = actuate_propeller(cmd.n_left_rps, self._n_left, self._p, dt_s)
+        self._n_right = actuate_propeller(cmd.n_right_rps, self._n_right, self._p, dt_s)
+        xb, yb = kp.body_offset(nav.x_m, nav.y_m, nav.psi_rad, target_xy[0], target_xy[1])
+        diag.update({
+            "phase_code": phase.code,
+            "target_seen": 1.0 if seen else 0.0,
+            "obs_rejected": 1.0 if self._reject_code else 0.0,
+            "reject_code": float(self._reject_code),
+            "time_since_seen_s": min(self._time_since_seen_s, 1e9),
+            "target_x_est_m": target_xy[0],
+            "target_y_est_m": target_xy[1],
+            "target_vx_est_mps": target_v[0],
+            "target_vy_est_mps": target_v[1],
+            "target_speed_est_mps": est.speed_mps,
+            "target_range_est_m": distance,
+            "target_body_x_m": xb,
+            "target_body_y_m": yb,
+            "captured_est": 1.0 if captured else 0.0,
+            "water_speed_mps": water_speed,
+            "target_outrunning": 1.0 if (has_estimate and cap > 0.0 and est.speed_mps > cap) else 0.0,
+        })
+        out = ControlOutput(cmd, float(psi_d), float(u_d), phase.value, diag)
+        _check_finite_output(out)
+        self.last_output = out
+        return out
+
+    def _enter(self, phase: Phase, before: Phase, t_s: float, nav: VesselState,
+               target_xy: tuple[float, float], target_v: tuple[float, float],
+               water_v: tuple[float, float]) -> None:
+        """Hooks of the phase transitions."""
+        if phase is Phase.RAPID_APPROACH:
+            self.controller.reset()
+            self.rapid.start(t_s, nav, target_xy, target_v, water_v,  # type: ignore[union-attr]
+                             self._n_left, self._n_right)
+        elif phase is Phase.TERMINAL_TRACKING and before is not Phase.HOLDING:
+            # A fresh terminal manoeuvre: new stage machine, clean PID, slew from the actual speed.
+            self.terminal.reset()
+            self.controller.reset()
+            self._slew_valid = False
+
+    def _terminal(self, nav: VesselState, target_xy: tuple[float, float],
+                  target_v: tuple[float, float], water_v: tuple[float, float], dt_s: float
+                  ) -> tuple[PropellerCommand, float, float, dict[str, float]]:
+        pr = self.params
+        ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
+        u_rel = nav.u_mps - (target_v[0] * ch + target_v[1] * sh)
+        d_stop = stopping_distance_m(u_rel, self._n_left, self._n_right, self._p, 0.05)
+        u_release = speed_after_release_mps(u_rel, self._n_left, self._n_right, self._p, 0.05)
+        tc = self.terminal.update(nav, target_xy, target_v, water_v, dt_s, d_stop, u_release)
+        diag_stop = {"stopping_distance_m": d_stop, "release_speed_mps": u_release}
+        diag = dict(tc.diagnostics)
+        diag.update(diag_stop)
+        if tc.brake:
+            n_max = self.vessel.n_max_rps
+            self._slew_valid = False
+            diag["heading_error_rad"] = wrap_angle(tc.psi_d_rad - nav.psi_rad)
+            return PropellerCommand(-n_max, -n_max, True), tc.psi_d_rad, 0.0, diag
+        if tc.reset_controller:
+            self.controller.reset()
+        # The slew acts on the speed through the water: over ground the desired speed also
+        # changes with the current's projection on the heading, which the boat does not have to
+        # "accelerate" for (turning in a 0.4 m/s current otherwise leaves u_ref lagging).
+        if not self._slew_valid:
+            self.slew.reset(nav.u_mps - tc.water_speed_mps)
+            self._psi_ref = nav.psi_rad
+            self._slew_valid = True
+        u_ref = tc.water_speed_mps + self.slew.step(tc.u_d_mps - tc.water_speed_mps, dt_s)
+        # Heading reference rate limit: a large heading step saturates the differential thrust
+        # and, with Table 1's weak derivative gain, overshoots into a spin (measured: 0.85 rad/s
+        # when terminal tracking started right after the full-reverse brake).
+        step = pr.heading_rate_max_radps * dt_s
+        turn = min(max(wrap_angle(tc.psi_d_rad - self._psi_ref), -step), step)
+        self._psi_ref = wrap_angle(self._psi_ref + turn)
+        psi_ref = self._psi_ref
+        # Integral separation: the heading integral only accumulates near convergence (Table 1's
+        # k_hi is a steady-state trim; a 1.4 rad turn in place otherwise winds it up to 0.35 r/s,
+        # holding the heading 0.05-0.07 rad off for ~50 s at speed -- measured).
+        if abs(wrap_angle(psi_ref - nav.psi_rad)) > pr.heading_integral_band_rad:
+            self.controller.state[C_INT_PSI] = 0.0
+        pid = self.controller.step(u_ref, psi_ref, nav.u_mps, nav.psi_rad, dt_s)
+        n_ff = 0.0
+        if pr.speed_feedforward:
+            # The deceleration part of the feed-forward only while the boat is actually faster than
+            # the reference: right after the brake the boat already slows faster than the slewed
+            # reference, and a reverse-thrust feed-forward there drove it backwards through the
+            # water, where the printed model is yaw-unstable (measured: a 1.7 rad/s spin).
+            # No feed-forward at all while the boat is meant to stay put (ALIGN, HOLD): it raises
+            # the mean propeller speed, and the differential thrust of the heading channel grows
+            # with it (F ~ n|n|), so turning in place becomes violent (measured with it: a
+            # 2.9 rad/s spin after the brake of the mission).
+            accel = self.slew.rate_mps2
+            if accel < 0.0 and nav.u_mps <= u_ref:
+                accel = 0.0
+            if tc.u_d_mps - tc.water_speed_mps > pr.feedforward_min_speed_mps:
+                n_ff = thrust_feedforward_rps(u_ref - tc.water_speed_mps, accel, self._p)
+        n_max = self.vessel.n_max_rps
+        n_l = min(max(pid.n_left_rps + n_ff, -n_max), n_max)
+        n_r = min(max(pid.n_right_rps + n_ff, -n_max), n_max)
+        sat = pid.saturated or abs(pid.n_left_rps + n_ff) > n_max or abs(pid.n_right_rps + n_ff) > n_max
+        diag.update({"heading_error_rad": self.controller.last_heading_error_rad,
+                     "speed_error_mps": self.controller.last_speed_error_mps,
+                     "u_ref_mps": u_ref, "psi_ref_rad": psi_ref, "n_feedforward_rps": n_ff})
+        return PropellerCommand(n_l, n_r, sat), tc.psi_d_rad, u_ref, diag
+
+
+def _finite(value: Any) -> bool:
+    return (not isinstance(value, bool)) and isinstance(value, int | float) and math.isfinite(value)
+
+
+def _check_finite_output(out: ControlOutput) -> None:
+    values = [out.propellers.n_left_rps, out.propellers.n_right_rps, out.psi_d_rad, out.u_d_mps]
+    values += list(out.diagnostics.values())
+    if not all(math.isfinite(v) for v in values):
+        bad = {k: v for k, v in out.diagnostics.items() if not math.isfinite(v)}
+        raise FloatingPointError(f"SalvageController produced a non-finite output: {out.propellers}, "
+                                 f"psi_d={out.psi_d_rad}, u_d={out.u_d_mps}, diagnostics {bad}")

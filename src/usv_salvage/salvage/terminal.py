@@ -1,0 +1,348 @@
+"""Terminal tracking: key-point guidance for a stationary and for a moving target (section 3.2).
+
+`TerminalGuidance.update` turns the target estimate into a desired heading and a desired speed
+over ground (or a full-reverse brake request); the controller around it runs the PID.
+
+Frames: a floating target drifts with the water. The guidance works relative to the target:
+speeds below are "through the water" u_w = u - w . h (w = water velocity estimate, h = the unit
+heading vector), and the choice between the stationary and the moving logic is made on the
+target's velocity *relative to the water*, v_rel = v_t - w:
+- `water_velocity_model = "target_drift"` (default): w = the target's estimated velocity (a
+  floating salvage target moves with the current, section 2.1), so v_rel = 0 and a drifting
+  target is tracked with the stationary logic in the water frame (where it is stationary);
+- `"none"`: w = 0, the paper's simulation (its USV model has no current): a target moving over
+  ground is a moving target.
+Why: with the USV drifting in the same current as the target, the relative geometry is that of
+a stationary target; the moving-target law, which waits for the target when the USV is ahead of
+the key point, then waits forever (measured: 84 of 192 co-drifting prototype cases failed).
+
+Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
+- ALIGN: first settle (hold the heading, zero speed through the water) until the boat's velocity
+  through the water is below `settle_speed_mps` (or `settle_timeout_s` passed): after a brake the
+  boat still slides sideways, and turning in place swings that onto the bow axis, backwards,
+  where the printed model is yaw-unstable (measured: 0.4 m/s sway after the mission's brake ->
+  a 2 rad/s spin). Then heading of eq. 18, zero speed through the water, until
+  |psi~| < threshold_psi (0.05 rad)
+  *and stable*: decision: for `heading_stable_time_s` (3 s) continuously with |r| below
+  `yaw_rate_stable_radps` (0.02 rad/s).
+- APPROACH at `approach_speed_mps` (1 m/s) relative to the target. The controller's integrators
+  are reset on entry: the heading integral built up while turning in place (where differential
+  thrust is ~10x weaker than at cruise propeller speed) otherwise kicks the heading by 0.08 rad
+  when the propellers spin up (measured), and the boat then passes the circle 1.3 m outside.
+  Back to ALIGN if |psi~| exceeds 10 x threshold_psi (the target moved).
+- BRAKE: full reverse (both propellers at -n_max, as the paper says) until the speed through
+  the water <= 0, triggered by the first of: l_t - R_s <= 0.1 b (the paper's rule); the distance
+  to the tangent point along the heading falls to the predicted full-reverse stopping distance
+  (decision, `brake_on_stopping_distance`: measured on paper-sim, the boat runs 4.3-5.8 m from
+  1 m/s under full reverse because the propellers need 3.5 s to reverse, so the paper's 0.15 m
+  window alone stops it 3-5 m past the tangent point, at 6.3-6.8 m from the target, outside
+  the 6.25 m workspace); the range rate turning positive inside the workspace radius (the
+  closest point is passed). The brake is released when the speed through the water, or the
+  speed predicted for when the released propellers have spun back to zero
+  (`speed.speed_after_release_mps`), is down to zero: releasing at u = 0 leaves the boat backing
+  at 0.24 m/s (measured), where the printed model is close to yaw-unstable.
+- HOLD (decision; the paper stops there): keep the heading at which the brake started and creep
+  along it, u_w = clamp(k_hold x_b, -reverse_max, hold_max), x_b = the target's body-forward
+  offset (zero when the brake stopped the boat abeam of the target, as it does). Reverse is
+  capped at 0.1 m/s because the printed model is yaw-unstable below -0.2 m/s. Back to ALIGN
+  after `reapproach_time_s` with the target outside the starboard workspace. (A hold heading
+  that follows the auxiliary circle was tried and rejected: with the slow Table 1 speed loop
+  the boat never quite stops and orbits the target.)
+
+Keep-out (decision, a safety layer the paper does not have): whatever the stage, when the
+target's straight-line track relative to the hull over `keepout_horizon_s` (10 s) comes within
+`keepout_margin_m` (1 m, at most a quarter of the gap between hull side and auxiliary circle) of
+the L x b rectangle while closing on it, the speed is overridden by whichever of
+{+evade, 0, -reverse_max} through the water keeps the largest clearance, at the heading the
+evasion started with. It does not make a TPNR boat able to dodge a target coming at it faster
+than it can move along its own axis; it removes most of the slow closing drift (weakly damped
+sway after braking: time constant m_v / Y_v = 29 s). Measured on a batch of 96 runs (8 target
+courses x 3 speeds 0.2/0.5/1 m/s x 4 starts 6-40 m away, 250 s): co-drifting target (USV
+starting at rest over ground, i.e. sliding through the water): 93 captured, hull passes in 7
+runs (15 without the keep-out); moving target (no current): 90 captured (the six others are
+0.2 m/s targets not converged within 250 s), hull passes in 11 runs (22 without), all but one
+with a 1 m/s target or a start 6 m from it. There is no collision avoidance beyond this.
+
+Moving logic (eqs. 19-20): key point from the relative velocity's course, heading to the aim
+point of `keypoint.moving_aim_point`, speed
+    u_d = k_barrier(psi~) (v_t . h_d + sat(k_pt d~ + k_it int d~, +-closing_max))
+- the target-velocity feed-forward v_t . h_d (decision, `target_feedforward`): without it the
+  integral must build the whole target speed and winds up on the way in (measured: the paper's
+  form with k_it = 0.01 overshoots the key point by 20 m and loops);
+- conditional integration (anti-windup): the integral only runs while neither the saturation
+  nor the clamp of u_d is active;
+- gains k_pt = 0.1 1/s, k_it = 0.002 1/s^2, closing speed 1 m/s, lookahead 6 m: chosen on a
+  prototype batch of 72 cases (8 target courses x 3 speeds 0.2/0.5/1.0 m/s x 3 starts), where
+  they captured all 72 (k_pt 0.05: 72; 0.2: 71; lookahead 10 m: 70); the Fig. 17 scenario was
+  not used to choose them. The final implementation on the 96-run batch: see Keep-out above.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+from usv_salvage.angles import wrap_angle
+from usv_salvage.params import VesselParams
+from usv_salvage.salvage import keypoint as kp
+from usv_salvage.salvage.params import SalvageParams
+from usv_salvage.types import VesselState
+
+
+class Stage(Enum):
+    ALIGN = "align"
+    APPROACH = "approach"
+    BRAKE = "brake"
+    HOLD = "hold"
+    MOVING = "moving"
+
+    @property
+    def code(self) -> float:
+        return float(list(Stage).index(self))
+
+
+@dataclass(frozen=True)
+class TerminalCommand:
+    psi_d_rad: float
+    u_d_mps: float                # desired speed over ground (the PID's reference)
+    water_speed_mps: float        # w . h along the actual heading (for the thrust feed-forward)
+    brake: bool                   # full reverse requested (stationary stage BRAKE)
+    reset_controller: bool        # the stage changed in a way that invalidates the PID integrals
+    stage: Stage
+    diagnostics: dict[str, float] = field(default_factory=dict)
+
+
+class TerminalGuidance:
+    """Key-point guidance with its own stage state; `reset()` forgets it."""
+
+    def __init__(self, vessel: VesselParams, params: SalvageParams) -> None:
+        self.vessel = vessel
+        self.params = params
+        self.reset()
+
+    def reset(self) -> None:
+        self.moving = False
+        self.stage = Stage.ALIGN
+        self._stable_s = 0.0
+        self._outside_s = 0.0
+        self._settle_s = 0.0
+        self._settled = False
+        self._settle_heading: float | None = None
+        self._psi_hold: float | None = None
+        self.integral_ms = 0.0
+        self._evade_heading: float | None = None
+
+    def _set_stage(self, stage: Stage) -> bool:
+        changed = stage is not self.stage
+        self.stage = stage
+        self._stable_s = 0.0
+        self._outside_s = 0.0
+        self._settle_s = 0.0
+        self._settled = False
+        self._settle_heading = None
+        return changed
+
+    def update(self, nav: VesselState, target_xy_m: tuple[float, float],
+               target_v_mps: tuple[float, float], water_v_mps: tuple[float, float],
+               dt_s: float, stopping_distance_m: float = 0.0,
+               release_speed_mps: float = math.inf) -> TerminalCommand:
+        """One period. `stopping_distance_m`: how far the USV would run under full reverse (the
+        controller predicts it from the vessel model and the propeller state);
+        `release_speed_mps`: the speed through the water the USV would still have if the brake
+        were released now (the propellers need time to spin back)."""
+        pr = self.params
+        x, y, psi = nav.x_m, nav.y_m, nav.psi_rad
+        xt, yt = target_xy_m
+        vtx, vty = target_v_mps
+        wx, wy = water_v_mps
+        ch, sh = math.cos(psi), math.sin(psi)
+        water_h = wx * ch + wy * sh
+        # Relative velocity of the target w.r.t. the water decides the logic (with hysteresis).
+        vrx, vry = vtx - wx, vty - wy
+        v_rel = math.hypot(vrx, vry)
+        reset_ctrl = False
+        if not self.moving and v_rel > pr.moving_on_speed_mps:
+            self.moving = True
+            self._set_stage(Stage.MOVING)
+            self.integral_ms = 0.0
+            reset_ctrl = True
+        elif self.moving and v_rel < pr.moving_off_speed_mps:
+            self.moving = False
+            self._set_stage(Stage.ALIGN)
+            reset_ctrl = True
+        dx, dy = xt - x, yt - y
+        l_t = math.hypot(dx, dy)
+        psi_t = math.atan2(dy, dx)
+        r_s = pr.aux_radius_m
+        if self.moving:
+            cmd = self._moving(nav, xt, yt, vtx, vty, math.atan2(vry, vrx), water_h, l_t, dt_s)
+        else:
+            cmd = self._stationary(nav, xt, yt, vtx, vty, water_h, l_t, psi_t, dt_s, stopping_distance_m,
+                                   release_speed_mps, (wx, wy))
+        cmd = self._keep_out(nav, xt, yt, vtx, vty, water_h, cmd)
+        diag = dict(cmd.diagnostics)
+        diag.update({"distance_error_m": l_t - r_s, "target_rel_speed_mps": v_rel,
+                     "stage_code": cmd.stage.code, "moving_logic": 1.0 if self.moving else 0.0})
+        return TerminalCommand(cmd.psi_d_rad, cmd.u_d_mps, water_h, cmd.brake,
+                               cmd.reset_controller or reset_ctrl, cmd.stage, diag)
+
+    # --- keep-out (safety) --------------------------------------------------------------------
+
+    def keepout_margin_m(self) -> float:
+        """Clearance kept between the target and the hull: the parameter, but never more than a
+        quarter of the gap between the hull side and the auxiliary circle (else a boat holding
+        slightly inside the circle would be evading)."""
+        gap = self.params.aux_radius_m - 0.5 * self.vessel.beam_m
+        return max(min(self.params.keepout_margin_m, 0.25 * gap), 0.0)
+
+    def _keep_out(self, nav: VesselState, xt: float, yt: float, vtx: float, vty: float,
+                  water_h: float, cmd: TerminalCommand) -> TerminalCommand:
+        """If the target's track relative to the hull (straight line over `keepout_horizon_s`)
+        comes closer than the keep-out margin *and* is closing (the predicted clearance is at least
+        `keepout_closing_m` below the present one), override the speed: of the speeds through the
+        water {-reverse_max, 0, +evade} take the one with the largest predicted clearance, and hold
+        the heading the evasion started with (turning would sweep the hull ends towards a close
+        target). A target lying still close alongside (the experiment boat holds it 0.1-0.3 m
+        from the hull side: 2.13 m workspace, 0.8 m half beam) does not trigger it."""
+        pr = self.params
+        margin = self.keepout_margin_m()
+        if cmd.brake or margin <= 0.0:
+            return cmd
+        x, y, psi = nav.x_m, nav.y_m, nav.psi_rad
+        ch, sh = math.cos(psi), math.sin(psi)
+        xb, yb = kp.body_offset(x, y, psi, xt, yt)
+        # Target velocity relative to the USV, in the body frame.
+        vtb_x = vtx * ch + vty * sh
+        vtb_y = -vtx * sh + vty * ch
+        L, b = self.vessel.length_m, self.vessel.beam_m
+        n = 20
+        now = kp.predicted_clearance(xb, yb, vtb_x - nav.u_mps, vtb_y - nav.v_mps, L, b,
+                                     pr.keepout_horizon_s, n)
+        present = kp.hull_clearance(xb, yb, L, b)
+        if now >= margin or present - now < pr.keepout_closing_m:
+            self._evade_heading = None
+            return cmd
+        if self._evade_heading is None:
+            self._evade_heading = psi
+        best_u, best_c = 0.0, -1.0
+        for u_w in (pr.evade_speed_mps, 0.0, -pr.reverse_speed_max_mps):
+            u = water_h + u_w
+            c = kp.predicted_clearance(xb, yb, vtb_x - u, vtb_y - nav.v_mps, L, b, pr.keepout_horizon_s, n)
+            if c > best_c + 1e-9:
+                best_u, best_c = u, c
+        diag = dict(cmd.diagnostics)
+        diag.update({"evading": 1.0, "predicted_clearance_m": now})
+        return TerminalCommand(self._evade_heading, best_u, cmd.water_speed_mps, False, cmd.reset_controller,
+                               cmd.stage, diag)
+
+    # --- stationary target -------------------------------------------------------------------
+
+    def _stationary(self, nav: VesselState, xt: float, yt: float, vtx: float, vty: float,
+                    water_h: float, l_t: float, psi_t: float, dt_s: float,
+                    stopping_distance_m: float, release_speed_mps: float,
+                    water_v: tuple[float, float]) -> TerminalCommand:
+        pr = self.params
+        x, y, psi = nav.x_m, nav.y_m, nav.psi_rad
+        ch, sh = math.cos(psi), math.sin(psi)
+        target_h = vtx * ch + vty * sh          # target velocity along our heading
+        u_rel = nav.u_mps - target_h            # our surge relative to the target
+        r_s = pr.aux_radius_m
+        margin = pr.brake_margin_m(self.vessel)
+        psi_key = kp.stationary_heading(psi_t, l_t, r_s)
+        reset_ctrl = False
+        brake = False
+        if self.stage is Stage.ALIGN and not self._settled:
+            # Settle first: after braking the boat still slides through the water (sway is only
+            # damped with m_v / Y_v = 29 s and a brake cannot touch it); turning in place now
+            # swings that velocity onto the bow axis, backwards, where the printed model is
+            # yaw-unstable (measured: 0.4 m/s residual sway after the mission's brake -> a
+            # 2 rad/s spin). So hold the heading until the speed through the water is small.
+            wx, wy = water_v
+            vx = nav.u_mps * ch - nav.v_mps * sh - wx
+            vy = nav.u_mps * sh + nav.v_mps * ch - wy
+            if self._settle_heading is None:
+                self._settle_heading = psi
+            self._settle_s += dt_s
+            if (math.hypot(vx, vy) <= pr.settle_speed_mps or self._settle_s >= pr.settle_timeout_s - 1e-9):
+                self._settled = True
+        if self.stage is Stage.ALIGN and self._settled:
+            e = wrap_angle(psi_key - psi)
+            if abs(e) < pr.heading_threshold_rad and abs(nav.r_radps) < pr.yaw_rate_stable_radps:
+                self._stable_s += dt_s
+            else:
+                self._stable_s = 0.0
+            if self._stable_s >= pr.heading_stable_time_s - 1e-9:
+                reset_ctrl = self._set_stage(Stage.APPROACH)
+        if self.stage is Stage.APPROACH:
+            e = wrap_angle(psi_key - psi)
+            # Range rate from the estimated target velocity and our own (smooth, unlike the
+            # difference of two noisy ranges): > 0 once the closest point is passed.
+            vx = nav.u_mps * ch - nav.v_mps * sh
+            vy = nav.u_mps * sh + nav.v_mps * ch
+            opening = l_t > 0.0 and ((vtx - vx) * (xt - x) + (vty - vy) * (yt - y)) / l_t > 0.0
+            xk, yk = kp.tangent_point(x, y, xt, yt, r_s)
+            to_key = (xk - x) * ch + (yk - y) * sh
+            early = pr.brake_on_stopping_distance and to_key <= stopping_distance_m
+            if l_t - r_s <= margin or early or (opening and l_t <= pr.workspace_radius_m):
+                self._set_stage(Stage.BRAKE)
+                self._psi_hold = psi
+            elif abs(e) > 10.0 * pr.heading_threshold_rad:
+                reset_ctrl = self._set_stage(Stage.ALIGN)
+        if self.stage is Stage.BRAKE and min(u_rel, release_speed_mps) <= pr.brake_stop_speed_mps:
+            reset_ctrl = self._set_stage(Stage.HOLD)
+        if self.stage is Stage.HOLD:
+            xb, yb = kp.body_offset(x, y, psi, xt, yt)
+            inside = xb * xb + yb * yb <= pr.workspace_radius_m**2 and yb <= 0.0
+            self._outside_s = 0.0 if inside else self._outside_s + dt_s
+            if self._outside_s >= pr.reapproach_time_s - 1e-9:
+                reset_ctrl = self._set_stage(Stage.ALIGN)
+        # Commands of the (possibly new) stage.
+        stage = self.stage
+        if stage is Stage.ALIGN:
+            settling = not self._settled and self._settle_heading is not None
+            psi_d, u_rel_d = (self._settle_heading if settling else psi_key), 0.0
+        elif stage is Stage.APPROACH:
+            psi_d, u_rel_d = psi_key, pr.approach_speed_mps
+        elif stage is Stage.BRAKE:
+            psi_d, u_rel_d, brake = (self._psi_hold if self._psi_hold is not None else psi), 0.0, True
+        else:  # HOLD
+            psi_d = self._psi_hold if self._psi_hold is not None else psi
+            xb, _ = kp.body_offset(x, y, psi, xt, yt)
+            u_rel_d = min(max(pr.hold_gain_1ps * xb, -pr.reverse_speed_max_mps), pr.hold_speed_max_mps)
+        u_d = target_h + u_rel_d
+        # Never command more reverse through the water than the cap.
+        u_d = max(u_d, water_h - pr.reverse_speed_max_mps)
+        xk, yk = kp.tangent_point(x, y, xt, yt, r_s)
+        diag = {"key_x_m": xk, "key_y_m": yk, "k_barrier": 1.0, "stable_time_s": self._stable_s,
+                "keypoint_heading_rad": psi_key}
+        return TerminalCommand(psi_d, u_d, water_h, brake, reset_ctrl, stage, diag)
+
+    # --- moving target -----------------------------------------------------------------------
+
+    def _moving(self, nav: VesselState, xt: float, yt: float, vtx: float, vty: float,
+                course: float, water_h: float, l_t: float, dt_s: float) -> TerminalCommand:
+        pr = self.params
+        x, y, psi = nav.x_m, nav.y_m, nav.psi_rad
+        r_s = pr.aux_radius_m
+        xk, yk = kp.moving_keypoint(xt, yt, course, r_s)
+        psi_d = kp.moving_heading(x, y, xk, yk, course, pr.aim_lookahead_m)
+        e = wrap_angle(psi_d - psi)
+        k_b = kp.speed_limit_factor(e, pr.speed_limit_scale_rad)
+        if pr.moving_distance_error == "paper":
+            d = kp.paper_distance_error(l_t, r_s)
+        else:
+            d = kp.projected_distance_error(x, y, xk, yk, psi_d)
+        ff = 0.0
+        if pr.target_feedforward:
+            ff = max(0.0, vtx * math.cos(psi_d) + vty * math.sin(psi_d))
+        corr = pr.k_pt_1ps * d + pr.k_it_1ps2 * self.integral_ms
+        corr_c = min(max(corr, -pr.closing_speed_max_mps), pr.closing_speed_max_mps)
+        u_raw = k_b * (ff + corr_c)
+        lo = water_h - pr.reverse_speed_max_mps
+        u_d = min(max(u_raw, lo), pr.terminal_speed_max_mps)
+        if corr_c == corr and u_d == u_raw:
+            self.integral_ms += d * dt_s
+        diag = {"key_x_m": xk, "key_y_m": yk, "k_barrier": k_b, "moving_distance_error_m": d,
+                "speed_integral_ms": self.integral_ms}
+        return TerminalCommand(psi_d, u_d, water_h, False, False, Stage.MOVING, diag)

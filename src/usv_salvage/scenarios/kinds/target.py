@@ -1,0 +1,232 @@
+"""Kinds "target" (terminal tracking only: Figs. 16-17) and "mission" (the full STT).
+
+    [target]    x_m, y_m, vx_mps = 0, vy_mps = 0, drift_with_current = false
+                (drift_with_current = true: the target moves with the [current]; vx/vy must then
+                be absent)
+    [sensor]    bearing_std_rad, range_std_m, dropout_probability, max_range_m  (all optional;
+                a noisy sensor needs `usv-salvage run --seed N`)
+    [salvage]   any `SalvageParams` field (workspace_radius_m, approach_speed_mps, ...), and a
+                [salvage.estimator] table of `EstimatorParams` fields
+    [guidance]  law = "plos" (mission: the rapid-approach law), plus that law's parameters
+    [summary]   capture_window_s = 10.0 (how long the target must stay captured at the end)
+
+The system is `salvage.SalvageController` (rapid approach off for kind "target").
+
+Summary keys: final_distance_m, min_distance_m, workspace_radius_m, captured (the *true* target
+is within the workspace radius and on the starboard half at the end and has been for the last
+`capture_window_s`), target_on_starboard (at the end), time_to_capture_s (start of the final
+uninterrupted captured interval; null if not captured), phase_final, final_heading_rad,
+hull_overlap (the target centre was ever inside the USV's L x b rectangle), and for mission
+cross_track_max_m (max |y_e| during rapid approach; 0.0 without one). Also: approach_start_s
+(the stationary plan leaves ALIGN), first_distance_peak_s, transitions ([t, from, to]).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from usv_salvage.angles import wrap_angle
+from usv_salvage.errors import ParameterError
+from usv_salvage.salvage import SalvageController, SalvageParams, inside_hull
+from usv_salvage.salvage.params import EstimatorParams
+from usv_salvage.salvage.terminal import Stage
+from usv_salvage.scenarios.base import Scenario, register_kind
+from usv_salvage.sim import Environment, SensorModel, SimResult, TargetMotion
+
+_SALVAGE_FIELDS = tuple(f for f in SalvageParams.__dataclass_fields__ if not f.startswith("_"))
+_ESTIMATOR_FIELDS = tuple(f for f in EstimatorParams.__dataclass_fields__ if not f.startswith("_"))
+
+
+def read_target(scenario: Scenario) -> TargetMotion:
+    sec = scenario.section("target")
+    x = sec.number("x_m")
+    y = sec.number("y_m")
+    drift = sec.boolean("drift_with_current", False)
+    if drift:
+        for key in ("vx_mps", "vy_mps"):
+            if sec.has(key):
+                raise sec.error(key, "not allowed with drift_with_current = true (the target moves "
+                                     "with the [current])")
+        env = scenario.environment
+        vx, vy = env.current_x_mps, env.current_y_mps
+    else:
+        vx = sec.number("vx_mps", 0.0)
+        vy = sec.number("vy_mps", 0.0)
+    sec.finish()
+    return TargetMotion(x, y, vx, vy)
+
+
+def read_sensor(scenario: Scenario) -> SensorModel:
+    sec = scenario.section("sensor")
+    sensor = SensorModel(
+        bearing_std_rad=sec.number("bearing_std_rad", 0.0, min_value=0.0),
+        range_std_m=sec.number("range_std_m", 0.0, min_value=0.0),
+        dropout_probability=sec.number("dropout_probability", 0.0, min_value=0.0, max_value=1.0),
+        max_range_m=(sec.number("max_range_m", positive=True) if sec.has("max_range_m") else math.inf),
+    )
+    sec.finish()
+    return sensor
+
+
+def read_salvage(scenario: Scenario) -> SalvageParams:
+    sec = scenario.section("salvage")
+    values: dict[str, Any] = {}
+    for key in list(sec.data):
+        if key == "estimator":
+            est = sec.section("estimator")
+            ev: dict[str, Any] = {}
+            for ek in list(est.data):
+                if ek in _ESTIMATOR_FIELDS:
+                    ev[ek] = est.raw(ek)
+            est.finish()
+            try:
+                values["estimator"] = EstimatorParams(**ev)
+            except ParameterError as exc:
+                raise est.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
+        elif key in _SALVAGE_FIELDS:
+            values[key] = sec.raw(key)
+    sec.finish()
+    if scenario.kind == "target":
+        if values.get("rapid_approach_enabled", False):
+            raise sec.error("rapid_approach_enabled", "kind 'target' is terminal tracking only "
+                                                      "(use kind 'mission')")
+        values["rapid_approach_enabled"] = False
+    try:
+        return SalvageParams(**values)
+    except ParameterError as exc:
+        raise sec.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
+
+
+def read_guidance(scenario: Scenario) -> tuple[str, dict[str, Any]]:
+    from usv_salvage.guidance import LAW_NAMES, law_parameters
+
+    sec = scenario.section("guidance")
+    law = sec.string("law", "plos", choices=LAW_NAMES)
+    overrides = {key: sec.raw(key) for key in list(sec.data) if key != "law"}
+    sec.finish()
+    try:
+        law_parameters(law, **overrides)
+    except ParameterError as exc:
+        raise sec.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
+    return law, overrides
+
+
+def read_summary_settings(scenario: Scenario) -> float:
+    sec = scenario.section("summary")
+    window = sec.number("capture_window_s", 10.0, min_value=0.0)
+    sec.finish()
+    return window
+
+
+def build_controller(scenario: Scenario) -> SalvageController:
+    law, overrides = read_guidance(scenario)
+    return SalvageController(scenario.vessel, read_salvage(scenario), scenario.gains, law, overrides)
+
+
+def _phase_transitions(result: SimResult) -> list[list[Any]]:
+    out: list[list[Any]] = [[0.0, "start", str(result.phase[0])]] if len(result.phase) else []
+    phases = result.phase
+    for k in range(1, len(phases)):
+        if phases[k] != phases[k - 1]:
+            out.append([round(float(result.time_s[k]), 3), str(phases[k - 1]), str(phases[k])])
+    return out
+
+
+def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams, window_s: float
+                   ) -> dict[str, Any]:
+    if result.target_xy_m is None:
+        raise ValueError("a target scenario's result has no target track")
+    x, y, psi = result.x_m, result.y_m, result.psi_rad
+    xt, yt = result.target_xy_m[:, 0], result.target_xy_m[:, 1]
+    dx, dy = xt - x, yt - y
+    dist = np.hypot(dx, dy)
+    yb = -np.sin(psi) * dx + np.cos(psi) * dy
+    r_w = params.workspace_radius_m
+    in_ws = (dist <= r_w) & (yb <= 0.0)
+    t = result.time_s
+    dt = float(t[1] - t[0]) if len(t) > 1 else scenario.dt_control_s
+    t_end = float(t[-1])
+    captured_now = bool(in_ws[-1])
+    # Start of the final uninterrupted captured interval.
+    t_capture = None
+    if captured_now:
+        k = len(in_ws) - 1
+        while k > 0 and in_ws[k - 1]:
+            k -= 1
+        t_capture = float(t[k])
+    captured = bool(captured_now and t_capture is not None and t_end - t_capture >= window_s - 1e-9)
+    hull = bool(any(inside_hull(x[k], y[k], psi[k], xt[k], yt[k], scenario.vessel.length_m,
+                                scenario.vessel.beam_m) for k in range(len(t))))
+    stage = result.diagnostics.get("stage_code")
+    approach_start = None
+    if stage is not None:
+        hits = np.flatnonzero(stage == Stage.APPROACH.code)
+        approach_start = float(t[hits[0]]) if hits.size else None
+    rising = np.flatnonzero(np.diff(dist) < 0.0)
+    first_peak = float(t[rising[0]]) if rising.size and rising[0] > 0 else None
+    summary: dict[str, Any] = {
+        "final_distance_m": float(dist[-1]),
+        "min_distance_m": float(dist.min()),
+        "workspace_radius_m": r_w,
+        "aux_radius_m": params.aux_radius_m,
+        "hull_length_m": scenario.vessel.length_m,
+        "hull_beam_m": scenario.vessel.beam_m,
+        "captured": captured,
+        "target_on_starboard": bool(yb[-1] <= 0.0),
+        "time_to_capture_s": t_capture if captured else None,
+        "phase_final": str(result.phase[-1]),
+        "final_heading_rad": float(wrap_angle(float(psi[-1]))),
+        "hull_overlap": hull,
+        "approach_start_s": approach_start,
+        "first_distance_peak_s": first_peak,
+        "final_speed_mps": float(result.u_mps[-1]),
+        "capture_window_s": window_s,
+        "duration_s": t_end + dt,
+        "transitions": _phase_transitions(result),
+    }
+    if scenario.kind == "mission":
+        ye = result.diagnostics.get("cross_track_m")
+        rapid = np.array([str(p) == "rapid_approach" for p in result.phase])
+        if ye is not None and rapid.any():
+            vals = np.abs(ye[rapid])
+            vals = vals[np.isfinite(vals)]
+            summary["cross_track_max_m"] = float(vals.max()) if vals.size else 0.0
+        else:
+            summary["cross_track_max_m"] = 0.0
+        summary["rapid_approach_s"] = float(rapid.sum() * dt)
+    return summary
+
+
+class _TargetKindBase:
+    sections = ("target", "sensor", "salvage", "guidance", "summary")
+
+    def validate(self, scenario: Scenario) -> None:
+        read_target(scenario)
+        read_sensor(scenario)
+        read_salvage(scenario)
+        read_guidance(scenario)
+        read_summary_settings(scenario)
+
+    def build(self, scenario: Scenario) -> SalvageController:
+        return build_controller(scenario)
+
+    def environment(self, scenario: Scenario) -> Environment:
+        env = scenario.environment
+        return Environment(env.current_x_mps, env.current_y_mps, target=read_target(scenario),
+                           sensor=read_sensor(scenario))
+
+    def summarize(self, scenario: Scenario, result: SimResult) -> dict[str, Any]:
+        return target_summary(scenario, result, read_salvage(scenario), read_summary_settings(scenario))
+
+
+@register_kind("target")
+class TargetKind(_TargetKindBase):
+    """Terminal tracking of a stationary or moving target (rapid approach disabled)."""
+
+
+@register_kind("mission")
+class MissionKind(_TargetKindBase):
+    """The full STT mission: rapid approach, braking, terminal tracking, holding."""
