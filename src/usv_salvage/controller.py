@@ -108,6 +108,11 @@ class HeadingSpeedController:
     def reset(self) -> None:
         self.state[:] = 0.0
 
+    def reset_heading_integral(self) -> None:
+        """Forget the heading integral only (e.g. after turning in place, before moving off, so
+        the integral built at zero speed does not kick the heading when the propellers spin up)."""
+        self.state[C_INT_PSI] = 0.0
+
     def step(self, u_d_mps: float, psi_d_rad: float, u_mps: float, psi_rad: float, dt_s: float
              ) -> PropellerCommand:
         for name, value in (("u_d_mps", u_d_mps), ("psi_d_rad", psi_d_rad), ("u_mps", u_mps),

@@ -59,7 +59,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from usv_salvage.angles import wrap_angle
-from usv_salvage.controller import C_INT_PSI, HeadingSpeedController
+from usv_salvage.controller import HeadingSpeedController
 from usv_salvage.errors import MeasurementError, ParameterError
 from usv_salvage.model import actuate_propeller
 from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams
@@ -367,7 +367,7 @@ class SalvageController:
         # k_hi is a steady-state trim; a 1.4 rad turn in place otherwise winds it up to 0.35 r/s,
         # holding the heading 0.05-0.07 rad off for ~50 s at speed -- measured).
         if abs(wrap_angle(psi_ref - nav.psi_rad)) > pr.heading_integral_band_rad:
-            self.controller.state[C_INT_PSI] = 0.0
+            self.controller.reset_heading_integral()
         pid = self.controller.step(u_ref, psi_ref, nav.u_mps, nav.psi_rad, dt_s)
         n_ff = 0.0
         if pr.speed_feedforward:

@@ -113,8 +113,7 @@ class RapidApproach:
         self.follower.reset()
         # The follower reproduces the actuators from its own commands (for PLOS); on re-entry it
         # must start from what the propellers are doing now, not from rest.
-        self.follower._n_left = float(n_left_rps)
-        self.follower._n_right = float(n_right_rps)
+        self.follower.set_propeller_estimate(n_left_rps, n_right_rps)
 
     def step(self, obs: Any, t_s: float, nav: VesselState, target_xy: tuple[float, float],
              target_v: tuple[float, float], dt_s: float) -> ControlOutput:

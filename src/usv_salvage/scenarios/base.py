@@ -2,7 +2,8 @@
 and what to command. Built-in ones ship in `scenarios/builtin/`; users copy and edit them.
 
 Common fields (all kinds):
-    name, description, kind, duration_s, dt_control_s (0.1), plant_substep_s (0.02)
+    name, description, kind, duration_s, dt_control_s (0.1), plant_substep_s (0.02),
+    seed (0: seeds the random generator of sensor noise; `run --seed` overrides it)
     [vessel]        preset = "paper-sim" | "paper-experiment", plus any VesselParams field to override
     [initial_state] x_m, y_m, psi_rad, u_mps, v_mps, r_radps (all default 0)
     [controller]    gains = "table1" or a table k_vp..k_hd; or gains_file = "tuned.toml"
@@ -29,7 +30,7 @@ from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
 from usv_salvage.types import VesselState
 
 COMMON_KEYS = ("name", "description", "kind", "duration_s", "dt_control_s", "plant_substep_s",
-               "vessel", "initial_state", "controller", "current")
+               "seed", "vessel", "initial_state", "controller", "current")
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class Scenario:
     current_direction_rad: float
     sections: dict[str, Any] = field(default_factory=dict)
     base_dir: Path | None = None
+    seed: int = 0
 
     def section(self, key: str) -> Section:
         return Section(self.sections.get(key, {}), self.source, key)
@@ -157,6 +159,7 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
     duration_s = root.number("duration_s", positive=True)
     dt_s = root.number("dt_control_s", 0.1, positive=True)
     substep_s = root.number("plant_substep_s", DEFAULT_PLANT_SUBSTEP_S, positive=True)
+    seed = root.integer("seed", 0, min_value=0)
     if substep_s > dt_s:
         raise root.error("plant_substep_s", f"{substep_s} is longer than dt_control_s = {dt_s}")
     vessel = read_vessel(root.section("vessel", {}))
@@ -196,7 +199,7 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
         name=name, description=description, kind=kind, source=source, vessel=vessel,
         initial_state=initial, gains=gains, duration_s=duration_s, dt_control_s=dt_s,
         plant_substep_s=substep_s, current_speed_mps=current_speed,
-        current_direction_rad=current_dir, sections=sections, base_dir=base_dir,
+        current_direction_rad=current_dir, sections=sections, base_dir=base_dir, seed=seed,
     )
     handler.validate(scenario)
     return scenario
@@ -244,13 +247,16 @@ class ScenarioRun:
 
 def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None,
                  rng_seed: int | None = None) -> ScenarioRun:
-    """Build the scenario's system and world, simulate, summarise."""
+    """Build the scenario's system and world, simulate, summarise.
+
+    Randomness (sensor noise) comes from one generator seeded by `rng_seed`, or by the
+    scenario's own `seed` field when not given, so every run can be replayed exactly."""
     import numpy as np
 
     handler = KIND_HANDLERS[scenario.kind]
     system = handler.build(scenario)
     env = handler.environment(scenario)
-    rng = np.random.default_rng(rng_seed) if rng_seed is not None else None
+    rng = np.random.default_rng(scenario.seed if rng_seed is None else rng_seed)
     result = simulate(
         system, scenario.plant, scenario.initial_state, scenario.duration_s,
         scenario.dt_control_s, environment=env, rng=rng,

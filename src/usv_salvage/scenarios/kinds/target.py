@@ -7,7 +7,8 @@
                 a noisy sensor needs `usv-salvage run --seed N`)
     [salvage]   any `SalvageParams` field (workspace_radius_m, approach_speed_mps, ...), and a
                 [salvage.estimator] table of `EstimatorParams` fields
-    [guidance]  law = "plos" (mission: the rapid-approach law), plus that law's parameters
+    [guidance]  law = "plos" (mission: the rapid-approach law); [guidance.plos] etc. override that
+                law's parameters, as in path scenarios
     [summary]   capture_window_s = 10.0 (how long the target must stay captured at the end)
 
 The system is `salvage.SalvageController` (rapid approach off for kind "target").
@@ -101,17 +102,15 @@ def read_salvage(scenario: Scenario) -> SalvageParams:
 
 
 def read_guidance(scenario: Scenario) -> tuple[str, dict[str, Any]]:
-    from usv_salvage.guidance import LAW_NAMES, law_parameters
+    """The rapid-approach law and its parameters, read exactly as the path kind reads them
+    (`law`, optional `defaults_file`, per-law `[guidance.<law>]` override tables)."""
+    from usv_salvage.guidance.defaults import law_defaults
+    from usv_salvage.scenarios.kinds.path import read_guidance as read_path_guidance
 
-    sec = scenario.section("guidance")
-    law = sec.string("law", "plos", choices=LAW_NAMES)
-    overrides = {key: sec.raw(key) for key in list(sec.data) if key != "law"}
-    sec.finish()
-    try:
-        law_parameters(law, **overrides)
-    except ParameterError as exc:
-        raise sec.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
-    return law, overrides
+    law, overrides, defaults = read_path_guidance(scenario)
+    values = dict(law_defaults(law, defaults)) if defaults is not None else {}
+    values.update(overrides.get(law, {}))
+    return law, values
 
 
 def read_summary_settings(scenario: Scenario) -> float:
