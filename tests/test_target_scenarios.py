@@ -133,3 +133,14 @@ def test_drift_with_current_takes_the_current(tmp_path):
                     + "[current]\nspeed_mps = 0.4\ndirection_rad = 1.5707963267948966\n")
     run = run_scenario(load_scenario(path))
     assert run.result.target_xy_m[-1, 1] == pytest.approx(0.4 * 4.9, abs=1e-9)
+
+
+def test_experiment_gains_come_from_the_documented_tuning_study():
+    """The `experiment` scenario's gains are the best of the packaged study with the Table 5 boat
+    swapped in (seed 0), not hand-picked: re-run the study and compare."""
+    from usv_salvage.experiments.target import tune_experiment_gains
+
+    best = tune_experiment_gains().best.gains
+    shipped = load_scenario("experiment").gains
+    for name in ("k_vp", "k_vi", "k_vd", "k_hp", "k_hi", "k_hd"):
+        assert math.isclose(getattr(best, name), getattr(shipped, name), rel_tol=1e-6), name

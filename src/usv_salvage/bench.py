@@ -78,11 +78,12 @@ def control_cycle_latency(scenario_name: str, law: str | None = None) -> dict[st
 def controller_state_bytes() -> dict[str, Any]:
     """Peak Python-heap bytes allocated to build one STT controller and run it for 100 periods
     (tracemalloc), i.e. the memory the algorithm itself needs on a boat's computer."""
-    from usv_salvage.salvage import SalvageController  # type: ignore[attr-defined]
+    from usv_salvage.params import PAPER_SIM
+    from usv_salvage.salvage import SalvageController, SalvageParams
     from usv_salvage.types import VesselState
 
     def run() -> None:
-        ctl = SalvageController.paper_default()
+        ctl = SalvageController(PAPER_SIM, SalvageParams())
         for k in range(100):
             ctl.update(0.1 * k, VesselState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.8, 300.0)
 
@@ -134,7 +135,7 @@ def run_bench(include_reproduce: bool = True, progress=None) -> dict[str, Any]:
     out.update(stt_cycle_median_us=stt["median_us"], stt_cycle_p99_us=stt["p99_us"])
     say("closed-loop simulation throughput (one vessel)")
     sim = measure_sim_throughput()
-    out.update(sim_steps_per_s=sim["steps_per_s"], sim_compile_s=sim.get("compile_s"))
+    out.update(sim_steps_per_s=sim["sim_steps_per_s"], sim_compile_s=sim.get("compile_s"))
     say("batch throughput (1,000 vessels)")
     batch = measure_batch_throughput(n_vessels=1000)
     out.update(batch_vessel_steps_per_s=batch["vessel_steps_per_s"],

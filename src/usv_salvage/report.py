@@ -3,13 +3,26 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import time
 import traceback
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from usv_salvage.experiments import Claim, ExperimentOutcome, all_experiments
+from usv_salvage.errors import UsvSalvageError
+from usv_salvage.experiments import Claim, Experiment, ExperimentOutcome, all_experiments
+
+
+def _run_one(exp: Experiment, out: Path) -> tuple[str, ExperimentOutcome | None, str, float]:
+    t0 = time.perf_counter()
+    try:
+        outcome, err = exp.run(out), ""
+    except Exception:  # noqa: BLE001 - keep going, report the failure
+        outcome, err = None, traceback.format_exc()
+    return exp.name, outcome, err, time.perf_counter() - t0
 
 
 def _claims_table(claims: list[Claim]) -> str:
@@ -21,26 +34,41 @@ def _claims_table(claims: list[Claim]) -> str:
 
 
 def reproduce(out_dir: str | Path, only: list[str] | None = None,
-              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+              progress: Callable[[str], None] | None = None,
+              workers: int | None = None) -> dict[str, Any]:
     """Run the experiments, write `report.md` and `results.json` into out_dir.
 
-    One failing experiment is reported in the file (with its traceback) and the rest still run.
+    Experiments are independent, so they run on `workers` processes (default: one per core, at
+    most one per experiment; 1 = in this process). One failing experiment is reported in the
+    file (with its traceback) and the rest still run.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     experiments = [e for e in all_experiments() if only is None or e.name in only]
-    outcomes: list[tuple[str, ExperimentOutcome | None, str, float]] = []
+    unknown = sorted(set(only or []) - {e.name for e in experiments})
+    if unknown:
+        raise UsvSalvageError(f"reproduce: unknown experiment {unknown[0]!r}; known: "
+                         f"{[e.name for e in all_experiments()]}")
+    if workers is None:
+        workers = min(len(experiments), os.cpu_count() or 1)
     t_all = time.perf_counter()
-    for exp in experiments:
-        if progress is not None:
-            progress(exp.title)
-        t0 = time.perf_counter()
-        try:
-            outcome = exp.run(out)
-            err = ""
-        except Exception:  # noqa: BLE001 - keep going, report the failure
-            outcome, err = None, traceback.format_exc()
-        outcomes.append((exp.name, outcome, err, time.perf_counter() - t0))
+    if workers <= 1 or len(experiments) <= 1:
+        outcomes = []
+        for exp in experiments:
+            if progress is not None:
+                progress(exp.title)
+            outcomes.append(_run_one(exp, out))
+    else:
+        # Longest first balances the pool; the report keeps the paper's order.
+        by_cost = sorted(experiments, key=lambda e: -e.cost)
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {e.name: pool.submit(_run_one, e, out) for e in by_cost}
+            if progress is not None:
+                progress(f"{len(experiments)} experiments on {workers} processes: "
+                         + ", ".join(e.name for e in by_cost))
+            done = {name: f.result() for name, f in futures.items()}
+        outcomes = [done[e.name] for e in experiments]
     wall = time.perf_counter() - t_all
 
     md = ["# Reproduction of Liu et al., JMSE 2025, 13(6), 1158", "",

@@ -31,6 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/reproduce"))
     p.add_argument("--only", default=None, help="comma-separated experiment names")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes to run experiments on (default: one per core; 1 = in-process)")
     p.set_defaults(func=cmd_reproduce)
 
 
@@ -95,7 +97,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     def say(title: str) -> None:
         sys.stderr.write(f"reproduce: {title} ...\n")
 
-    results = reproduce(args.out, only=only, progress=say)
+    results = reproduce(args.out, only=only, progress=say, workers=args.workers)
     if args.json:
         print_json(results)
     else:

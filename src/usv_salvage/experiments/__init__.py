@@ -35,6 +35,7 @@ class Experiment:
     name: str
     title: str
     run: Callable[[Path], ExperimentOutcome]
+    cost: float = 1.0  # rough relative run time, to balance `reproduce` over processes
 
 
 # Modules contributing experiments, in report order. Each defines EXPERIMENTS: list[Experiment].

@@ -50,4 +50,4 @@ def run_controller_experiments(out_dir: Path) -> ExperimentOutcome:
     return outcome
 
 
-EXPERIMENTS = [Experiment("controller", "Heading and speed controller", run_controller_experiments)]
+EXPERIMENTS = [Experiment("controller", "Heading and speed controller", run_controller_experiments, cost=1.0)]

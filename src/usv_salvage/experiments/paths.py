@@ -186,4 +186,4 @@ def magnitude_claims(outcome: ExperimentOutcome) -> list[Claim]:
     ]
 
 
-EXPERIMENTS = [Experiment("paths", "Path following (Tables 3-4)", run_path_experiments)]
+EXPERIMENTS = [Experiment("paths", "Path following (Tables 3-4)", run_path_experiments, cost=3.5)]

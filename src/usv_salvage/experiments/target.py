@@ -9,7 +9,6 @@ experiment boat's controller gains (`tune_experiment_gains`; run it with
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -165,28 +164,18 @@ def run_target_experiments(out_dir: Path) -> ExperimentOutcome:
                                 f"captured without hull contact in all {len(SCENARIOS) * len(NOISE_SEEDS)} "
                                 "noisy runs" if all_ok else "not in every noisy run", all_ok))
 
-    # The experiment boat's gains: re-run the documented tuning study and compare.
-    sc = load_scenario("experiment")
-    tuned = tune_experiment_gains()
-    best = tuned.best.gains
-    shipped = sc.gains
-    same = all(math.isclose(getattr(best, k), getattr(shipped, k), rel_tol=1e-6)
-               for k in ("k_vp", "k_vi", "k_vd", "k_hp", "k_hi", "k_hd"))
-    outcome.claims.append(Claim(
-        "Experiment gains come from the documented tuning procedure (J_c of eq. 24, BO, seed 0)", "-",
-        f"J_c {tuned.best.j_c:.1f} (Table 1: {tuned.table1.j_c:.1f}); shipped gains "
-        f"{'equal' if same else 'differ from'} the study's best", same))
     outcome.notes.append(
         "Decisions behind these runs are documented in `salvage/` (module docstrings): key-point "
         "aim point and signed distance error of the moving-target law, thrust feed-forward and "
         "reference slew in terminal tracking, early brake on the predicted stopping distance, "
         "water-frame guidance of a drifting target, keep-out, estimator. The experiment uses the "
         "'paper-experiment' preset (estimated hydrodynamics) and gains tuned for it by "
-        "`experiments.target.tune_experiment_gains` (the packaged study with the boat swapped).")
+        "`experiments.target.tune_experiment_gains` (the packaged study with the boat swapped; "
+        "tests/test_target_scenarios.py re-runs it and checks the shipped gains are its best).")
     return outcome
 
 
-EXPERIMENTS = [Experiment("target", "Terminal tracking and STT mission", run_target_experiments)]
+EXPERIMENTS = [Experiment("target", "Terminal tracking and STT mission", run_target_experiments, cost=9.0)]
 
 
 def main(argv: list[str] | None = None) -> int:

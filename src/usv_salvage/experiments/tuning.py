@@ -113,4 +113,4 @@ def run_tuning_experiment(out_dir: Path, evaluations: int = 40, seed: int = 0) -
     return outcome
 
 
-EXPERIMENTS = [Experiment("tuning", "Bayesian controller tuning", run_tuning_experiment)]
+EXPERIMENTS = [Experiment("tuning", "Bayesian controller tuning", run_tuning_experiment, cost=7.0)]
