@@ -20,7 +20,7 @@ def test_run_json_writes_files(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out.strip())
     assert summary["heading_error_max_rad"] < 0.15
     assert abs(summary["speed_final_mps"] - 1.0) < 0.05
-    for name in ("summary.json", "timeseries.csv", "figure.png"):
+    for name in ("summary.json", "timeseries.csv", "timeseries.parquet", "figure.png"):
         assert (tmp_path / name).stat().st_size > 0
 
 

@@ -76,3 +76,19 @@ def test_gains_file_round_trip(tmp_path):
     bad = write(tmp_path, "[gains]\nk_vp = 1.0\n", "bad.toml")
     with pytest.raises(ScenarioError, match="gains.k_vi"):
         load_gains_file(bad)
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_run_respects_actuator_limits(name):
+    """Whatever runs in the loop, the logged propeller speeds never exceed saturation or the rate
+    limit (eqs. 30-31), and every logged state is finite."""
+    import numpy as np
+
+    sc = load_scenario(name)
+    r = run_scenario(sc).result
+    v = sc.vessel
+    assert np.all(np.isfinite(r.states))
+    assert np.max(np.abs(r.n_act_rps)) <= v.n_max_rps + 1e-12
+    assert np.max(np.abs(r.n_cmd_rps)) <= v.n_max_rps + 1e-12
+    rate = np.abs(np.diff(np.vstack([[0.0, 0.0], r.n_act_rps]), axis=0)) / sc.dt_control_s
+    assert np.max(rate) <= v.ndot_max_rps2 + 1e-9

@@ -74,11 +74,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     with progress_bar(n_steps, f"run {scenario.name}", disable=args.json) as bar:
         run = run_scenario(scenario, progress=bar.callback, rng_seed=args.seed)
     run.result.to_csv(out / "timeseries.csv")
+    run.result.to_parquet(out / "timeseries.parquet")
     summary = dict(run.summary)
     if not args.no_plot:
         run.result.plot(out / "figure.png")
         summary["figure"] = str(out / "figure.png")
     summary["timeseries"] = str(out / "timeseries.csv")
+    summary["timeseries_parquet"] = str(out / "timeseries.parquet")
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     if args.json:
         print_json(summary)
