@@ -5,9 +5,10 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/reproduce
 
-.PHONY: demo test lint venv clean bench
+.PHONY: demo test lint venv .venv clean bench
 
-venv: $(STAMP)
+# `make .venv` (or `make venv`) only sets up the virtual environment.
+.venv venv: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)

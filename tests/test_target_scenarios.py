@@ -67,7 +67,13 @@ def test_mission_phases_and_cross_track(runs):
     res = runs["mission"].result
     k = int(round(t_brake / 0.1))
     d = math.hypot(res.target_xy_m[k, 0] - res.x_m[k], res.target_xy_m[k, 1] - res.y_m[k])
-    assert d < 60.0 + 1.0                          # braking starts inside 10 L
+    # Braking starts inside 10 L, or earlier when the predicted full-reverse stopping distance
+    # would leave less than 2 L to the target (salvage/stt.py); here the latter (5 m/s: ~64 m).
+    d_stop = res.diagnostics["stopping_distance_m"][k - 1]
+    assert d < 60.0 + 1.0 or d - d_stop < 12.0 + 0.5
+    assert d - d_stop > 12.0 - 1.0
+    # ... so the boat is at rest before it reaches the target: it never passes closer than R_s.
+    assert s["min_distance_m"] > 4.0
     assert 0.0 < s["cross_track_max_m"] < 20.0
     assert s["rapid_approach_s"] > 30.0
 

@@ -112,7 +112,8 @@ class SalvageController:
         self.estimator = TargetEstimator(pr.estimator)
         self.machine = PhaseMachine(pr.terminal_switch_m(vessel), pr.rapid_resume_m(vessel),
                                     pr.braking_exit_speed_mps, pr.capture_confirm_s,
-                                    pr.release_confirm_s, pr.rapid_approach_enabled)
+                                    pr.release_confirm_s, pr.rapid_approach_enabled,
+                                    pr.brake_clearance_m(vessel))
         self.terminal = TerminalGuidance(vessel, pr)
         self.rapid = (RapidApproach(vessel, gains, pr, self.controller, guidance_law,
                                     dict(guidance_overrides or {}))
@@ -128,6 +129,7 @@ class SalvageController:
         self.estimator.reset()
         self.machine.reset()
         self.terminal.reset()
+        self.terminal.reset_sway()
         if self.rapid is not None:
             self.rapid.reset()
         self.slew.reset()
@@ -259,12 +261,19 @@ class SalvageController:
         if self.machine.phase is Phase.BRAKING:
             brake_speed = min(water_speed, speed_after_release_mps(
                 water_speed, self._n_left, self._n_right, self._p, 0.05))
+        if has_estimate:
+            self.terminal.track_sway(nav, water_v, dt_s)
         distance = math.hypot(target_xy[0] - nav.x_m, target_xy[1] - nav.y_m)
         captured = bool(has_estimate and kp.in_starboard_workspace(
             nav.x_m, nav.y_m, nav.psi_rad, target_xy[0], target_xy[1], pr.workspace_radius_m))
 
+        # Stopping distance relative to the target (it matters only in the rapid approach).
+        d_stop = 0.0
+        if self.machine.phase is Phase.RAPID_APPROACH:
+            u_rel = nav.u_mps - (target_v[0] * ch + target_v[1] * sh)
+            d_stop = stopping_distance_m(u_rel, self._n_left, self._n_right, self._p, 0.05)
         before = self.machine.phase
-        phase = self.machine.update(PhaseInputs(t_s, has_estimate, distance, brake_speed, captured))
+        phase = self.machine.update(PhaseInputs(t_s, has_estimate, distance, brake_speed, captured, d_stop))
         if phase is not before:
             self._enter(phase, before, t_s, nav, target_xy, target_v, water_v)
 
@@ -274,11 +283,21 @@ class SalvageController:
             cmd, psi_d, u_d = self.STOP, nav.psi_rad, 0.0
         elif phase is Phase.RAPID_APPROACH:
             obs = Observation(t_s, nav, *(meas if meas is not None else (None, None)))
-            out = self.rapid.step(obs, t_s, nav, target_xy, target_v, dt_s)  # type: ignore[union-attr]
-            cmd, psi_d, u_d = out.propellers, out.psi_d_rad, out.u_d_mps
-            diag.update(out.diagnostics)
+            rc = self.rapid.step(obs, t_s, nav, target_xy, target_v, water_v,  # type: ignore[union-attr]
+                                 self._n_left, self._n_right, dt_s)
+            diag.update(rc.diagnostics)
+            if rc.output is None:
+                # PIVOT: turn in place with the shaped PID of the slow phases.
+                ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
+                cmd, u_d, diag_track = self._track(nav, rc.psi_d_rad, rc.u_d_mps,
+                                                   water_v[0] * ch + water_v[1] * sh, dt_s)
+                psi_d = rc.psi_d_rad
+                diag.update(diag_track)
+            else:
+                cmd, psi_d, u_d = rc.output.propellers, rc.output.psi_d_rad, rc.output.u_d_mps
+                self._slew_valid = False
+            diag["stopping_distance_m"] = d_stop
             cap = pr.rapid_speed_mps
-            self._slew_valid = False
         elif phase is Phase.BRAKING:
             n_max = self.vessel.n_max_rps
             cmd, psi_d, u_d = PropellerCommand(-n_max, -n_max, True), nav.psi_rad, 0.0
@@ -321,6 +340,7 @@ class SalvageController:
         """Hooks of the phase transitions."""
         if phase is Phase.RAPID_APPROACH:
             self.controller.reset()
+            self._slew_valid = False
             self.rapid.start(t_s, nav, target_xy, target_v, water_v,  # type: ignore[union-attr]
                              self._n_left, self._n_right)
         elif phase is Phase.TERMINAL_TRACKING and before is not Phase.HOLDING:
@@ -332,7 +352,6 @@ class SalvageController:
     def _terminal(self, nav: VesselState, target_xy: tuple[float, float],
                   target_v: tuple[float, float], water_v: tuple[float, float], dt_s: float
                   ) -> tuple[PropellerCommand, float, float, dict[str, float]]:
-        pr = self.params
         ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
         u_rel = nav.u_mps - (target_v[0] * ch + target_v[1] * sh)
         d_stop = stopping_distance_m(u_rel, self._n_left, self._n_right, self._p, 0.05)
@@ -348,19 +367,28 @@ class SalvageController:
             return PropellerCommand(-n_max, -n_max, True), tc.psi_d_rad, 0.0, diag
         if tc.reset_controller:
             self.controller.reset()
+        cmd, u_ref, diag_track = self._track(nav, tc.psi_d_rad, tc.u_d_mps, tc.water_speed_mps, dt_s)
+        diag.update(diag_track)
+        return cmd, tc.psi_d_rad, u_ref, diag
+
+    def _track(self, nav: VesselState, psi_d: float, u_d: float, water_h: float, dt_s: float
+               ) -> tuple[PropellerCommand, float, dict[str, float]]:
+        """The shaped PID of the slow phases (terminal tracking, the rapid approach's pivot):
+        (psi_d, u_d over ground, water speed along the heading) -> propellers, u_ref, diagnostics."""
+        pr = self.params
         # The slew acts on the speed through the water: over ground the desired speed also
         # changes with the current's projection on the heading, which the boat does not have to
         # "accelerate" for (turning in a 0.4 m/s current otherwise leaves u_ref lagging).
         if not self._slew_valid:
-            self.slew.reset(nav.u_mps - tc.water_speed_mps)
+            self.slew.reset(nav.u_mps - water_h)
             self._psi_ref = nav.psi_rad
             self._slew_valid = True
-        u_ref = tc.water_speed_mps + self.slew.step(tc.u_d_mps - tc.water_speed_mps, dt_s)
+        u_ref = water_h + self.slew.step(u_d - water_h, dt_s)
         # Heading reference rate limit: a large heading step saturates the differential thrust
         # and, with Table 1's weak derivative gain, overshoots into a spin (measured: 0.85 rad/s
         # when terminal tracking started right after the full-reverse brake).
         step = pr.heading_rate_max_radps * dt_s
-        turn = min(max(wrap_angle(tc.psi_d_rad - self._psi_ref), -step), step)
+        turn = min(max(wrap_angle(psi_d - self._psi_ref), -step), step)
         self._psi_ref = wrap_angle(self._psi_ref + turn)
         psi_ref = self._psi_ref
         # Integral separation: the heading integral only accumulates near convergence (Table 1's
@@ -382,16 +410,16 @@ class SalvageController:
             accel = self.slew.rate_mps2
             if accel < 0.0 and nav.u_mps <= u_ref:
                 accel = 0.0
-            if tc.u_d_mps - tc.water_speed_mps > pr.feedforward_min_speed_mps:
-                n_ff = thrust_feedforward_rps(u_ref - tc.water_speed_mps, accel, self._p)
+            if u_d - water_h > pr.feedforward_min_speed_mps:
+                n_ff = thrust_feedforward_rps(u_ref - water_h, accel, self._p)
         n_max = self.vessel.n_max_rps
         n_l = min(max(pid.n_left_rps + n_ff, -n_max), n_max)
         n_r = min(max(pid.n_right_rps + n_ff, -n_max), n_max)
         sat = pid.saturated or abs(pid.n_left_rps + n_ff) > n_max or abs(pid.n_right_rps + n_ff) > n_max
-        diag.update({"heading_error_rad": self.controller.last_heading_error_rad,
-                     "speed_error_mps": self.controller.last_speed_error_mps,
-                     "u_ref_mps": u_ref, "psi_ref_rad": psi_ref, "n_feedforward_rps": n_ff})
-        return PropellerCommand(n_l, n_r, sat), tc.psi_d_rad, u_ref, diag
+        diag = {"heading_error_rad": self.controller.last_heading_error_rad,
+                "speed_error_mps": self.controller.last_speed_error_mps,
+                "u_ref_mps": u_ref, "psi_ref_rad": psi_ref, "n_feedforward_rps": n_ff}
+        return PropellerCommand(n_l, n_r, sat), u_ref, diag
 
 
 def _finite(value: Any) -> bool:

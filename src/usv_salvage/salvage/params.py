@@ -97,6 +97,9 @@ class SalvageParams(_Validated):
     # Terminal tracking below 10 L (paper); back to rapid approach only above 12 L (hysteresis).
     terminal_switch_lengths: float = _pos(10.0)
     rapid_resume_lengths: float = _pos(12.0)
+    # Addition: brake before 10 L when the predicted stopping distance would leave less than this
+    # (in boat lengths) to the target (see salvage/stt.py); 0 = the paper's 10 L rule alone.
+    brake_clearance_lengths: float = _nonneg(2.0)
     rapid_speed_mps: float = _pos(5.0)           # u_max, Table 1
     # Dubins radius of the rapid-approach path. Measured on paper-sim: at 5 m/s the Table 1
     # controller holds a 0.02-0.025 rad/s turn (lag < 0.03 rad) and loses the turn at 0.05 rad/s,
@@ -104,6 +107,19 @@ class SalvageParams(_Validated):
     rapid_turning_radius_m: float = _pos(200.0)
     replan_distance_m: float = _pos(10.0)
     replan_interval_s: float = _pos(5.0)
+    # Additions to the paper's rapid approach (see salvage/rapid.py, where the numbers are
+    # measured): turn in place towards the path's start tangent before following it ...
+    rapid_pivot: bool = _flag(True)
+    rapid_pivot_tolerance_rad: float = _pos(0.1)
+    rapid_pivot_yaw_rate_radps: float = _pos(0.05)
+    rapid_pivot_timeout_s: float = _pos(90.0)
+    # ... re-plan from the current pose when the path is this far off (3 x Delta = 13 m) ...
+    replan_cross_track_m: float = _pos(39.0)
+    # ... ramp the speed reference from the speed through the water up to u_max over this ...
+    rapid_speed_ramp_s: float = _nonneg(0.0)
+    # ... and bound the water velocity PLOS's prediction model is given (a wrong estimate must
+    # not make the prediction diverge: measured, a 4.5 m/s one did).
+    plos_water_speed_max_mps: float = _nonneg(1.0)
     # BRAKING (full reverse) ends when the speed through the water (or what is left of it once
     # the reversed propellers have spun back) is down to this: the terminal logic starts by
     # turning in place, which the printed model does badly while still under way (measured: a
@@ -125,6 +141,14 @@ class SalvageParams(_Validated):
     # u = -N_r / (m_v - m_u) = -0.197 m/s (paper-sim).
     reverse_speed_max_mps: float = _nonneg(0.1)
     reapproach_time_s: float = _pos(5.0)
+    # Weathervaning in HOLD (an addition, see salvage/terminal.py): turn the hold heading at
+    # gain x (the target's lateral drift through the water beyond the deadband), at most at the
+    # rate cap, the drift low-passed over the filter time. Gain 0 = the fixed hold heading.
+    # Deadband 0.01 m/s: see terminal.py (a sway-estimate error is not a drift).
+    weathervane_gain_radpm: float = _nonneg(1.0)
+    weathervane_deadband_mps: float = _nonneg(0.01)
+    weathervane_rate_max_radps: float = _nonneg(0.02)
+    weathervane_filter_s: float = _pos(5.0)
     # --- keep-out (safety; see salvage/terminal.py) ----------------------------------------
     keepout_margin_m: float = _nonneg(1.0)
     keepout_horizon_s: float = _pos(10.0)
@@ -192,6 +216,9 @@ class SalvageParams(_Validated):
 
     def rapid_resume_m(self, vessel: VesselParams) -> float:
         return self.rapid_resume_lengths * vessel.length_m
+
+    def brake_clearance_m(self, vessel: VesselParams) -> float:
+        return self.brake_clearance_lengths * vessel.length_m
 
 
 def max_thrust_accel_mps2(vessel: VesselParams) -> float:

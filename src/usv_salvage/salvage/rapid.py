@@ -1,6 +1,7 @@
 """Rapid approach (section 3.1): plan a path from the USV to the target and follow it at u_max.
 
-Decisions:
+Decisions (the paper only says "sails towards the salvage target at maximum speed along the
+reference path", PLOS guidance):
 - End of the path: the target's *predicted* position at interception (the target estimate
   propagated with its estimated velocity over the time the path takes at u_max; three fixed-point
   iterations), and there the eq. 18 tangent key point with the tangent heading: the path runs in
@@ -14,13 +15,40 @@ Decisions:
   whenever the follower reaches the end of its path.
 - Guidance: `make_guidance(law, vessel, gains)` (PLOS by default) in a `PathFollowingSystem` at
   u_max, told the water velocity estimate (PLOS predicts with it).
+
+Additions to the paper (not in it; each can be switched off, measured on the shipped Monte Carlo
+ranges, `usv-salvage montecarlo --runs 100 --seed 0`):
+- PIVOT before the path (`rapid_pivot`, stage `RapidStage.PIVOT`): a twin-propeller boat turns in
+  place, so the rapid approach first turns, at zero speed through the water, to the heading of the
+  end pose (the bearing of the tangent point seen from the USV, which is also the heading the
+  path ends with), until within `rapid_pivot_tolerance_rad` (0.1 rad) with |r| below
+  `rapid_pivot_yaw_rate_radps` (0.05 rad/s); only then is the path planned, from the pose reached,
+  so the Dubins path is (nearly) the straight line to the end pose. The turn uses the shaped PID of
+  the terminal phase (heading reference rate-limited to 0.2 rad/s, integral separation, see
+  `controller.py`). After `rapid_pivot_timeout_s` the path is planned from wherever the boat is.
+  Why: at 5 m/s the printed model's yaw is heavily damped (heading loop time constant ~20 s) and
+  the 200 m Dubins circles are the tightest turns it can follow; a start heading far from the
+  bearing meant a Dubins loop of 600-1200 m whose PLOS tracking, re-planned from the current pose
+  every time the predicted end moved, degenerated into circling (measured without the pivot: 19
+  of 100 missions captured, 50 still in rapid approach at 400 s, cross-track up to 130 m;
+  captured 68 % with the initial heading within 0.5 rad of the bearing, 9 % otherwise).
+- The water velocity PLOS predicts with is updated every period (it was the estimate at the
+  start of the phase: zero, since the target's velocity is not yet estimated then), its
+  magnitude bounded by `plos_water_speed_max_mps` (1 m/s; a wrong 4.5 m/s estimate made the
+  prediction leave the finite numbers, and the run stopped on the non-finite diagnostic).
+- Re-plan from the current pose when |y_e| exceeds `replan_cross_track_m` (3 Delta = 39 m; at
+  most every `replan_interval_s`): chasing a path that far away is slower than a new one.
+- Optional speed ramp (`rapid_speed_ramp_s`, default 0 = off, the paper's step to u_max).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
+from usv_salvage.angles import wrap_angle
 from usv_salvage.controller import HeadingSpeedController
 from usv_salvage.errors import PathError
 from usv_salvage.params import ControllerGains, VesselParams
@@ -64,6 +92,30 @@ def plan_path(start_pose: tuple[float, float, float], end_pose: tuple[float, flo
         return LinePath(start_pose[:2], end_pose[:2])
 
 
+class RapidStage(Enum):
+    PIVOT = "pivot"        # turning in place towards the path's start tangent (an addition)
+    FOLLOW = "follow"      # following the planned path at u_max (the paper's rapid approach)
+
+    @property
+    def code(self) -> float:
+        return float(list(RapidStage).index(self))
+
+
+@dataclass(frozen=True)
+class RapidCommand:
+    """What the rapid approach wants this period.
+
+    FOLLOW: `output` is the path follower's (propeller commands included). PIVOT: `output` is None
+    and the controller turns the boat to `psi_d_rad` holding `u_d_mps` over ground (the water's
+    velocity along the heading: zero speed through the water) with its shaped PID."""
+
+    stage: RapidStage
+    output: ControlOutput | None
+    psi_d_rad: float
+    u_d_mps: float
+    diagnostics: dict[str, float] = field(default_factory=dict)
+
+
 class RapidApproach:
     """Path planning + path following towards the (predicted) target."""
 
@@ -78,18 +130,18 @@ class RapidApproach:
         self.controller = controller
         self.law_name = check_law_name(law_name, "salvage.guidance")
         self.law_overrides = dict(law_overrides or {})
+        self.reset()
+
+    def reset(self) -> None:
         self.follower: Any = None
         self.path: Any = None
         self.planned_end: tuple[float, float, float] | None = None
         self.plan_time_s = -math.inf
         self.plans = 0
-
-    def reset(self) -> None:
-        self.follower = None
-        self.path = None
-        self.planned_end = None
-        self.plan_time_s = -math.inf
-        self.plans = 0
+        self.cross_track_replans = 0
+        self.stage = RapidStage.FOLLOW
+        self.stage_start_s = 0.0
+        self._ramp_from_mps = 0.0
 
     def _plan(self, t_s: float, nav: VesselState, target_xy: tuple[float, float],
               target_v: tuple[float, float]) -> None:
@@ -103,32 +155,96 @@ class RapidApproach:
     def start(self, t_s: float, nav: VesselState, target_xy: tuple[float, float],
               target_v: tuple[float, float], water_v: tuple[float, float],
               n_left_rps: float, n_right_rps: float) -> None:
-        """(Re-)enter the rapid approach: plan and build a fresh guidance law and follower."""
+        """(Re-)enter the rapid approach: pivot first if the heading is off, else plan and follow."""
+        pr = self.params
+        self.follower = None
+        self.path = None
+        end = plan_end_pose(nav.x_m, nav.y_m, target_xy, target_v, pr.rapid_speed_mps, pr.aux_radius_m)
+        if pr.rapid_pivot and not self._aligned(nav, end[2]):
+            self.stage = RapidStage.PIVOT
+            self.stage_start_s = t_s
+            self.planned_end = end
+        else:
+            self._follow(t_s, nav, target_xy, target_v, water_v, n_left_rps, n_right_rps)
+
+    def _aligned(self, nav: VesselState, heading_rad: float) -> bool:
+        pr = self.params
+        return (abs(wrap_angle(heading_rad - nav.psi_rad)) < pr.rapid_pivot_tolerance_rad
+                and abs(nav.r_radps) < pr.rapid_pivot_yaw_rate_radps)
+
+    def _follow(self, t_s: float, nav: VesselState, target_xy: tuple[float, float],
+                target_v: tuple[float, float], water_v: tuple[float, float],
+                n_left_rps: float, n_right_rps: float) -> None:
+        """Plan from the current pose and build a fresh guidance law and follower."""
         from usv_salvage.guidance import PathFollowingSystem, make_guidance
 
+        self.stage = RapidStage.FOLLOW
+        self.stage_start_s = t_s
         self._plan(t_s, nav, target_xy, target_v)
         law = make_guidance(self.law_name, self.vessel, self.gains, **self.law_overrides)
-        self.follower = PathFollowingSystem(self.path, law, self.controller, self.params.rapid_speed_mps,
-                                            current_estimate_mps=water_v)
+        ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
+        self._ramp_from_mps = max(0.0, nav.u_mps - (water_v[0] * ch + water_v[1] * sh))
+        self.follower = PathFollowingSystem(self.path, law, self.controller, self._speed_mps(t_s),
+                                            current_estimate_mps=self._plos_water(water_v))
         self.follower.reset()
-        # The follower reproduces the actuators from its own commands (for PLOS); on re-entry it
-        # must start from what the propellers are doing now, not from rest.
+        # The follower reproduces the actuators from its own commands (for PLOS); it must start
+        # from what the propellers are doing now, not from rest.
         self.follower.set_propeller_estimate(n_left_rps, n_right_rps)
 
-    def step(self, obs: Any, t_s: float, nav: VesselState, target_xy: tuple[float, float],
-             target_v: tuple[float, float], dt_s: float) -> ControlOutput:
+    def _plos_water(self, water_v: tuple[float, float]) -> tuple[float, float]:
+        """The water velocity for PLOS's prediction, its magnitude bounded."""
+        cap = self.params.plos_water_speed_max_mps
+        speed = math.hypot(water_v[0], water_v[1])
+        scale = 1.0 if speed <= cap else cap / speed
+        return float(water_v[0] * scale), float(water_v[1] * scale)
+
+    def _speed_mps(self, t_s: float) -> float:
+        """The follower's speed: u_max, or the ramp from the speed through the water towards it."""
         pr = self.params
-        if self.follower is None:
+        if pr.rapid_speed_ramp_s <= 0.0:
+            return pr.rapid_speed_mps
+        frac = min(max((t_s - self.stage_start_s) / pr.rapid_speed_ramp_s, 0.0), 1.0)
+        u0 = min(self._ramp_from_mps, pr.rapid_speed_mps)
+        return u0 + frac * (pr.rapid_speed_mps - u0)
+
+    def step(self, obs: Any, t_s: float, nav: VesselState, target_xy: tuple[float, float],
+             target_v: tuple[float, float], water_v: tuple[float, float],
+             n_left_rps: float, n_right_rps: float, dt_s: float) -> RapidCommand:
+        pr = self.params
+        if self.planned_end is None:
             raise RuntimeError("RapidApproach.step before start()")
         end = plan_end_pose(nav.x_m, nav.y_m, target_xy, target_v, pr.rapid_speed_mps, pr.aux_radius_m)
-        moved = math.hypot(end[0] - self.planned_end[0], end[1] - self.planned_end[1])  # type: ignore[index]
-        at_end = self.follower.last_guidance is not None and self.follower.last_guidance.at_end
-        if at_end or (moved > pr.replan_distance_m and t_s - self.plan_time_s >= pr.replan_interval_s - 1e-9):
+        if self.stage is RapidStage.PIVOT:
+            self.planned_end = end
+            if self._aligned(nav, end[2]) or t_s - self.stage_start_s >= pr.rapid_pivot_timeout_s - 1e-9:
+                # The pivot's integrals (built turning in place) must not carry into the cruise.
+                self.controller.reset()
+                self._follow(t_s, nav, target_xy, target_v, water_v, n_left_rps, n_right_rps)
+            else:
+                ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
+                diag = {"rapid_stage_code": self.stage.code, "replans": float(self.plans),
+                        "planned_end_x_m": end[0], "planned_end_y_m": end[1],
+                        "pivot_heading_error_rad": wrap_angle(end[2] - nav.psi_rad)}
+                return RapidCommand(self.stage, None, end[2], water_v[0] * ch + water_v[1] * sh, diag)
+        follower = self.follower
+        moved = math.hypot(end[0] - self.planned_end[0], end[1] - self.planned_end[1])
+        last = follower.last_guidance
+        at_end = last is not None and last.at_end
+        due = t_s - self.plan_time_s >= pr.replan_interval_s - 1e-9
+        far = last is not None and abs(last.cross_track_m) > pr.replan_cross_track_m
+        if at_end or (due and (moved > pr.replan_distance_m or far)):
+            if far and not at_end:
+                self.cross_track_replans += 1
             self._plan(t_s, nav, target_xy, target_v)
-            self.follower.set_path(self.path)
-        out = self.follower.step(obs, dt_s)
+            follower.set_path(self.path)
+        follower.speed_mps = self._speed_mps(t_s)
+        follower.current_estimate_mps = self._plos_water(water_v)
+        out = follower.step(obs, dt_s)
         diag = dict(out.diagnostics)
+        diag["rapid_stage_code"] = self.stage.code
         diag["replans"] = float(self.plans - 1)
-        diag["planned_end_x_m"] = self.planned_end[0]  # type: ignore[index]
-        diag["planned_end_y_m"] = self.planned_end[1]  # type: ignore[index]
-        return ControlOutput(out.propellers, out.psi_d_rad, out.u_d_mps, out.phase, diag)
+        diag["cross_track_replans"] = float(self.cross_track_replans)
+        diag["planned_end_x_m"] = self.planned_end[0]
+        diag["planned_end_y_m"] = self.planned_end[1]
+        output = ControlOutput(out.propellers, out.psi_d_rad, out.u_d_mps, out.phase, diag)
+        return RapidCommand(self.stage, output, out.psi_d_rad, out.u_d_mps, diag)

@@ -10,6 +10,14 @@
 - Rapid approach when the target is farther than `terminal_switch_lengths` L (10 L, paper); a
   phase inside 10 L goes back to rapid approach only beyond `rapid_resume_lengths` L (12 L): a
   distance oscillating around 10 L cannot make the machine chatter.
+- Addition (`brake_clearance_lengths`, 2 L): the brake also starts, before 10 L, when the
+  distance to the target minus the predicted full-reverse stopping distance (relative to the
+  target, `speed.stopping_distance_m`) falls below 2 L; the resume distance is then that brake
+  distance + 2 L. Why: the paper chooses 10 L to leave "sufficient adjustment distance" for the
+  terminal tracking, but paper-sim runs ~55 m (9 L) under full reverse from 5 m/s, so braking at
+  10 L reached the target still at 1.5-2 m/s, and the sway left over from the last turn at
+  speed (weakly damped: m_v / Y_v = 29 s) slid it sideways onto the target (measured: the hull
+  over the target in 10 of 100 missions, Monte Carlo seed 1).
 - BRAKING (full reverse, heading held by the controller) ends when the speed through the water
   is down to `braking_exit_speed_mps`; entering terminal tracking already slow also skips it.
 - HOLDING = the target has been inside the starboard workspace semicircle for
@@ -62,16 +70,21 @@ class PhaseInputs:
     distance_m: float           # estimated distance to the target (any value if no estimate)
     water_speed_mps: float      # the USV's surge speed through the water
     captured: bool              # estimated target inside the starboard workspace semicircle
+    stopping_distance_m: float = 0.0   # predicted full-reverse stopping distance towards the target
 
 
 class PhaseMachine:
     """Phase logic only (no guidance): testable on its own with synthetic inputs."""
 
     def __init__(self, terminal_switch_m: float, rapid_resume_m: float, braking_exit_speed_mps: float,
-                 capture_confirm_s: float, release_confirm_s: float, rapid_enabled: bool = True) -> None:
+                 capture_confirm_s: float, release_confirm_s: float, rapid_enabled: bool = True,
+                 brake_clearance_m: float = 0.0) -> None:
         if not rapid_resume_m > terminal_switch_m:
             raise ValueError(f"rapid_resume_m = {rapid_resume_m} must exceed terminal_switch_m = "
                              f"{terminal_switch_m} (hysteresis)")
+        if not brake_clearance_m >= 0.0:
+            raise ValueError(f"brake_clearance_m = {brake_clearance_m} must be >= 0")
+        self.brake_clearance_m = float(brake_clearance_m)
         self.terminal_switch_m = float(terminal_switch_m)
         self.rapid_resume_m = float(rapid_resume_m)
         self.braking_exit_speed_mps = float(braking_exit_speed_mps)
@@ -85,6 +98,14 @@ class PhaseMachine:
         self.transitions: list[Transition] = []
         self._captured_since: float | None = None
         self._released_since: float | None = None
+        self._switched_at_m = self.terminal_switch_m
+
+    @property
+    def resume_m(self) -> float:
+        """Back to rapid approach beyond this: 12 L, or the hysteresis band (2 L) above the
+        distance the last brake started at if that was farther than 10 L."""
+        return max(self.rapid_resume_m,
+                   self._switched_at_m + (self.rapid_resume_m - self.terminal_switch_m))
 
     def _go(self, t_s: float, to: Phase, reason: str) -> None:
         if to is not self.phase:
@@ -113,14 +134,21 @@ class PhaseMachine:
             self._go(t, to, ("acquired: " if ph is Phase.WAITING else "re-acquired: ") + why)
             return self.phase
         if ph is Phase.RAPID_APPROACH:
+            left = inp.distance_m - inp.stopping_distance_m
             if inp.distance_m < self.terminal_switch_m:
+                self._switched_at_m = self.terminal_switch_m
                 self._go(t, Phase.BRAKING,
                          f"distance {inp.distance_m:.1f} m < {self.terminal_switch_m:.1f} m")
+            elif self.brake_clearance_m > 0.0 and left < self.brake_clearance_m:
+                self._switched_at_m = inp.distance_m
+                self._go(t, Phase.BRAKING,
+                         f"distance {inp.distance_m:.1f} m - stopping distance "
+                         f"{inp.stopping_distance_m:.1f} m < clearance {self.brake_clearance_m:.1f} m")
             return self.phase
         # Inside the terminal region: back to rapid approach only beyond the resume distance.
-        if self.rapid_enabled and inp.distance_m > self.rapid_resume_m:
+        if self.rapid_enabled and inp.distance_m > self.resume_m:
             self._go(t, Phase.RAPID_APPROACH,
-                     f"distance {inp.distance_m:.1f} m > {self.rapid_resume_m:.1f} m")
+                     f"distance {inp.distance_m:.1f} m > {self.resume_m:.1f} m")
             return self.phase
         if ph is Phase.BRAKING:
             if inp.water_speed_mps <= self.braking_exit_speed_mps:

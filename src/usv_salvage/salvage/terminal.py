@@ -48,6 +48,17 @@ Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
   after `reapproach_time_s` with the target outside the starboard workspace. (A hold heading
   that follows the auxiliary circle was tried and rejected: with the slow Table 1 speed loop
   the boat never quite stops and orbits the target.)
+- Weathervaning in HOLD (an addition, `weathervane_*`): a target with leeway (wind on the object)
+  drifts through the water, across the hull as often as along it, and a fixed hold heading lets
+  it slide out of the starboard semicircle. The hold heading turns at
+  gain x (the target's lateral drift through the water, low-passed over `weathervane_filter_s`,
+  minus `weathervane_deadband_mps`), at most `weathervane_rate_max_radps`, so the hull comes round
+  to lie along the drift. The drift is the target's lateral velocity relative to the boat plus
+  the boat's own sway through the water (`track_sway`, the model's sway row). Measured on the
+  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs: seed 0 73 -> 87 captured, seed 1
+  -> 89 (91 and 91 with no deadband). The 0.01 m/s deadband: on the experiment boat, whose
+  hydrodynamics are estimated, the sway estimate's error alone reads as ~0.01 m/s of drift and
+  turned the hold heading for nothing (final distance 0.93 -> 1.36 m in `experiment`).
 
 Keep-out (decision, a safety layer the paper does not have): whatever the stage, when the
 target's straight-line track relative to the hull over `keepout_horizon_s` (10 s) comes within
@@ -119,6 +130,7 @@ class TerminalGuidance:
     def __init__(self, vessel: VesselParams, params: SalvageParams) -> None:
         self.vessel = vessel
         self.params = params
+        self.reset_sway()
         self.reset()
 
     def reset(self) -> None:
@@ -132,6 +144,8 @@ class TerminalGuidance:
         self._psi_hold: float | None = None
         self.integral_ms = 0.0
         self._evade_heading: float | None = None
+        self._drift_lat_mps = 0.0
+        self.hold_turn_rate_radps = 0.0
 
     def _set_stage(self, stage: Stage) -> bool:
         changed = stage is not self.stage
@@ -141,7 +155,55 @@ class TerminalGuidance:
         self._settle_s = 0.0
         self._settled = False
         self._settle_heading = None
+        self._drift_lat_mps = 0.0
+        self.hold_turn_rate_radps = 0.0
         return changed
+
+    def reset_sway(self) -> None:
+        """Forget the sway estimate (a new mission); `reset()` keeps it (it is the boat's state)."""
+        self.sway_through_water_mps = 0.0
+        self._sway_valid = False
+
+    def track_sway(self, nav: VesselState, water_v_mps: tuple[float, float], dt_s: float) -> None:
+        """Follow the boat's sway through the water, every control period of every phase.
+
+        The sway row of the vessel model written in relative velocities,
+            ds/dt = -(Y_v / m_v) s - (m_u / m_v) u_r r,   u_r = u - w . h,
+        does not contain the current (w = the water velocity the controller assumes: the
+        target's under `target_drift`). It starts from the sway relative to that water frame
+        (exact when the target does not drift through the water; the error dies out with
+        m_v / Y_v = 29 s on paper-sim)."""
+        ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
+        wx, wy = water_v_mps
+        if not self._sway_valid:
+            self.sway_through_water_mps = nav.v_mps - (-wx * sh + wy * ch)
+            self._sway_valid = True
+            return
+        ves = self.vessel
+        u_r = nav.u_mps - (wx * ch + wy * sh)
+        s_dot = -(ves.y_v_kgps / ves.m_v_kg) * self.sway_through_water_mps \
+            - (ves.m_u_kg / ves.m_v_kg) * u_r * nav.r_radps
+        self.sway_through_water_mps += s_dot * dt_s
+
+    def _weathervane(self, nav: VesselState, vtx: float, vty: float, dt_s: float) -> float:
+        """Turn the hold heading towards the target's drift relative to the water (see the module
+        docstring); returns the turn rate (rad/s) applied to the hold heading."""
+        pr = self.params
+        psi = nav.psi_rad
+        # The target's lateral (body y, to port) velocity relative to the boat, plus the boat's own
+        # sway through the water: what is left is the target's lateral drift through the water.
+        lateral = -vtx * math.sin(psi) + vty * math.cos(psi) - nav.v_mps + self.sway_through_water_mps
+        a = dt_s / (pr.weathervane_filter_s + dt_s)
+        self._drift_lat_mps += a * (lateral - self._drift_lat_mps)
+        cap = pr.weathervane_rate_max_radps
+        excess = math.copysign(max(abs(self._drift_lat_mps) - pr.weathervane_deadband_mps, 0.0),
+                               self._drift_lat_mps)
+        rate = min(max(pr.weathervane_gain_radpm * excess, -cap), cap)
+        if self._psi_hold is None:
+            self._psi_hold = psi
+        self._psi_hold = wrap_angle(self._psi_hold + rate * dt_s)
+        self.hold_turn_rate_radps = rate
+        return rate
 
     def update(self, nav: VesselState, target_xy_m: tuple[float, float],
                target_v_mps: tuple[float, float], water_v_mps: tuple[float, float],
@@ -264,7 +326,12 @@ class TerminalGuidance:
             if self._settle_heading is None:
                 self._settle_heading = psi
             self._settle_s += dt_s
-            if (math.hypot(vx, vy) <= pr.settle_speed_mps or self._settle_s >= pr.settle_timeout_s - 1e-9):
+            # Through the water: the surge relative to the water frame and the sway estimate (a
+            # target drifting through the water makes the frame's sway useless: measured, it held
+            # every re-approach in a 0.1 m/s cross leeway for the whole 60 s timeout).
+            speed_w = math.hypot(vx * ch + vy * sh, self.sway_through_water_mps) if self._sway_valid \
+                else math.hypot(vx, vy)
+            if speed_w <= pr.settle_speed_mps or self._settle_s >= pr.settle_timeout_s - 1e-9:
                 self._settled = True
         if self.stage is Stage.ALIGN and self._settled:
             e = wrap_angle(psi_key - psi)
@@ -307,15 +374,20 @@ class TerminalGuidance:
         elif stage is Stage.BRAKE:
             psi_d, u_rel_d, brake = (self._psi_hold if self._psi_hold is not None else psi), 0.0, True
         else:  # HOLD
+            rate = self._weathervane(nav, vtx, vty, dt_s)
             psi_d = self._psi_hold if self._psi_hold is not None else psi
-            xb, _ = kp.body_offset(x, y, psi, xt, yt)
-            u_rel_d = min(max(pr.hold_gain_1ps * xb, -pr.reverse_speed_max_mps), pr.hold_speed_max_mps)
+            xb, yb = kp.body_offset(x, y, psi, xt, yt)
+            # Turning at `rate` about the boat's centre moves the target along the hull at yb x rate;
+            # the creep cancels that (the boat circles the target, keeping it abeam).
+            u_rel_d = min(max(pr.hold_gain_1ps * xb + yb * rate, -pr.reverse_speed_max_mps),
+                          pr.hold_speed_max_mps)
         u_d = target_h + u_rel_d
         # Never command more reverse through the water than the cap.
         u_d = max(u_d, water_h - pr.reverse_speed_max_mps)
         xk, yk = kp.tangent_point(x, y, xt, yt, r_s)
         diag = {"key_x_m": xk, "key_y_m": yk, "k_barrier": 1.0, "stable_time_s": self._stable_s,
-                "keypoint_heading_rad": psi_key}
+                "keypoint_heading_rad": psi_key, "hold_turn_rate_radps": self.hold_turn_rate_radps,
+                "target_lateral_drift_mps": self._drift_lat_mps}
         return TerminalCommand(psi_d, u_d, water_h, brake, reset_ctrl, stage, diag)
 
     # --- moving target -----------------------------------------------------------------------

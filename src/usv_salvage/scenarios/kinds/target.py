@@ -6,7 +6,9 @@
     [sensor]    bearing_std_rad, range_std_m, dropout_probability, max_range_m  (all optional;
                 a noisy sensor needs `usv-salvage run --seed N`)
     [salvage]   any `SalvageParams` field (workspace_radius_m, approach_speed_mps, ...), and a
-                [salvage.estimator] table of `EstimatorParams` fields
+                [salvage.estimator] table of `EstimatorParams` fields; its bearing_std_rad /
+                range_std_m default to the [sensor]'s (never below the EstimatorParams
+                defaults): the filter is configured for the sensor the scenario declares
     [guidance]  law = "plos" (mission: the rapid-approach law); [guidance.plos] etc. override that
                 law's parameters, as in path scenarios
     [summary]   capture_window_s = 10.0 (how long the target must stay captured at the end)
@@ -72,24 +74,42 @@ def read_sensor(scenario: Scenario) -> SensorModel:
     return sensor
 
 
+def estimator_noise_from_sensor(sensor: SensorModel, ev: dict[str, Any]) -> dict[str, Any]:
+    """The estimator's measurement noise for this scenario's sensor: what [salvage.estimator]
+    says, else the sensor's standard deviation, never below the EstimatorParams default (the
+    floor that keeps a perfect simulated sensor from making the filter overconfident).
+
+    Why: the [sensor] table is the perception's specification, and the filter is configured with
+    it. A filter assuming 0.1 m range noise on a 0.5 m sensor rejects most observations at its
+    6-sigma gate, re-initialises every third one and reads the 10 Hz position jitter as velocity
+    (measured: a 4.5 m/s "current" estimate for a 0.36 m/s current, Monte Carlo seed 0 run 78)."""
+    out = dict(ev)
+    defaults = EstimatorParams()
+    for key, std in (("bearing_std_rad", sensor.bearing_std_rad), ("range_std_m", sensor.range_std_m)):
+        if key not in out:
+            out[key] = max(float(getattr(defaults, key)), float(std))
+    return out
+
+
 def read_salvage(scenario: Scenario) -> SalvageParams:
     sec = scenario.section("salvage")
     values: dict[str, Any] = {}
+    ev: dict[str, Any] = {}
     for key in list(sec.data):
         if key == "estimator":
             est = sec.section("estimator")
-            ev: dict[str, Any] = {}
             for ek in list(est.data):
                 if ek in _ESTIMATOR_FIELDS:
                     ev[ek] = est.raw(ek)
             est.finish()
-            try:
-                values["estimator"] = EstimatorParams(**ev)
-            except ParameterError as exc:
-                raise est.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
         elif key in _SALVAGE_FIELDS:
             values[key] = sec.raw(key)
     sec.finish()
+    try:
+        values["estimator"] = EstimatorParams(**estimator_noise_from_sensor(read_sensor(scenario), ev))
+    except ParameterError as exc:
+        raise scenario.section("salvage").section("estimator", {}).error(
+            exc.field, f"{exc.value!r}: expected {exc.expected}") from None
     if scenario.kind == "target":
         if values.get("rapid_approach_enabled", False):
             raise sec.error("rapid_approach_enabled", "kind 'target' is terminal tracking only "
