@@ -184,3 +184,33 @@ def test_estimator_is_configured_from_the_scenario_sensor():
                                                         "range_std_m": floor.range_std_m}
     # An explicit [salvage.estimator] value wins.
     assert estimator_noise_from_sensor(noisy, {"range_std_m": 0.2})["range_std_m"] == 0.2
+
+
+def test_first_capture_is_the_first_stretch_as_long_as_the_window():
+    from usv_salvage.scenarios.kinds.target import first_capture_s
+
+    t = np.arange(0.0, 100.0, 0.1)
+    inside = np.zeros(t.size, dtype=bool)
+    inside[(t >= 20.0) & (t < 25.0)] = True        # 5 s: too short
+    inside[(t >= 40.0) & (t < 60.0)] = True        # 20 s: the first capture, lost at 60 s
+    assert first_capture_s(t, inside, 10.0) == pytest.approx(40.0)
+    assert first_capture_s(t, inside, 30.0) is None
+    assert first_capture_s(t, inside, 4.0) == pytest.approx(20.0)
+
+
+def test_campaign_summary_counts_captured_once_and_hull_overlaps():
+    import pandas as pd
+
+    from usv_salvage.campaign.summary import summarize
+
+    table = pd.DataFrame({
+        "status": ["ok", "ok", "ok", "error"],
+        "captured": [True, False, False, None],
+        "first_capture_s": [50.0, 80.0, None, None],
+        "hull_overlap": [False, True, False, None],
+        "phase_final": ["holding", "terminal_tracking", "terminal_tracking", None],
+        "error_type": ["", "", "", "ValueError"],
+    })
+    s = summarize(table)
+    assert (s["captured"], s["captured_once"], s["hull_overlap_runs"], s["failed_runs"]) == (1, 2, 1, 1)
+    assert s["first_capture_s"]["median"] == pytest.approx(65.0)

@@ -34,8 +34,8 @@ MISSION_INPUT_KEYS = (
     "range_std_m",
     "dropout_probability",
 )
-MISSION_OUTCOME_KEYS = ("captured", "time_to_capture_s", "final_distance_m", "min_distance_m",
-                        "cross_track_max_m", "phase_final")
+MISSION_OUTCOME_KEYS = ("captured", "time_to_capture_s", "first_capture_s", "final_distance_m",
+                        "min_distance_m", "hull_overlap", "cross_track_max_m", "phase_final")
 
 _SCENARIO_CACHE: dict[tuple[str, float | None], Any] = {}
 
@@ -150,6 +150,7 @@ class MissionRun:
         summary = run_scenario(self.variant(sample), rng_seed=seed).summary
         out = {key: summary.get(key) for key in self.outcome_keys}
         out["captured"] = bool(out["captured"])
+        out["hull_overlap"] = bool(out["hull_overlap"])
         return out
 
 

@@ -83,7 +83,14 @@ def summarize(table, success_key: str = "captured") -> dict[str, Any]:
         "failures_by_cause": dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))),
         "success_key": success_key,
     }
-    for column in ("time_to_capture_s", "final_distance_m", "cross_track_max_m"):
+    if "first_capture_s" in table.columns:
+        # Captured at some point for the capture window, whether or not still held at the end.
+        out["captured_once"] = int(np.isfinite(_numeric(table, "first_capture_s")[ok]).sum())
+    if "hull_overlap" in table.columns:
+        overlap = table["hull_overlap"][ok].map(lambda v: v is not None and v == v and bool(v))
+        out["hull_overlap_runs"] = int(overlap.sum())
+    for column in ("time_to_capture_s", "first_capture_s", "final_distance_m",
+                   "cross_track_max_m"):
         stats = _stats(_numeric(table, column)[ok]) if column in table.columns else None
         if stats is not None:
             out[column] = stats

@@ -18,7 +18,8 @@ The system is `salvage.SalvageController` (rapid approach off for kind "target")
 Summary keys: final_distance_m, min_distance_m, workspace_radius_m, captured (the *true* target
 is within the workspace radius and on the starboard half at the end and has been for the last
 `capture_window_s`), target_on_starboard (at the end), time_to_capture_s (start of the final
-uninterrupted captured interval; null if not captured), phase_final, final_heading_rad,
+uninterrupted captured interval; null if not captured), first_capture_s (start of the first
+captured interval of at least `capture_window_s`, null if none), phase_final, final_heading_rad,
 hull_overlap (the target centre was ever inside the USV's L x b rectangle), and for mission
 cross_track_max_m (max |y_e| during rapid approach; 0.0 without one). Also: approach_start_s
 (the stationary plan leaves ALIGN), first_distance_peak_s, transitions ([t, from, to]).
@@ -154,6 +155,23 @@ def _phase_transitions(result: SimResult) -> list[list[Any]]:
     return out
 
 
+def first_capture_s(t_s: np.ndarray, in_workspace: np.ndarray, window_s: float) -> float | None:
+    """Start of the first stretch of at least `window_s` with the target in the workspace (None if
+    there is none): a mission captured once and lost later has a first capture but is not
+    `captured` at the end."""
+    # The same rule as `captured` (t_end - t_capture >= window), applied to every stretch.
+    start = None
+    for k, inside in enumerate(in_workspace):
+        if not inside:
+            start = None
+            continue
+        if start is None:
+            start = k
+        if float(t_s[k]) - float(t_s[start]) >= window_s - 1e-9:
+            return float(t_s[start])
+    return None
+
+
 def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams, window_s: float
                    ) -> dict[str, Any]:
     if result.target_xy_m is None:
@@ -177,6 +195,7 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
             k -= 1
         t_capture = float(t[k])
     captured = bool(captured_now and t_capture is not None and t_end - t_capture >= window_s - 1e-9)
+    t_first = first_capture_s(t, in_ws, window_s)
     hull = bool(any(inside_hull(x[k], y[k], psi[k], xt[k], yt[k], scenario.vessel.length_m,
                                 scenario.vessel.beam_m) for k in range(len(t))))
     stage = result.diagnostics.get("stage_code")
@@ -196,6 +215,7 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
         "captured": captured,
         "target_on_starboard": bool(yb[-1] <= 0.0),
         "time_to_capture_s": t_capture if captured else None,
+        "first_capture_s": t_first,
         "phase_final": str(result.phase[-1]),
         "final_heading_rad": float(wrap_angle(float(psi[-1]))),
         "hull_overlap": hull,
