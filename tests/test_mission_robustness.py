@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from usv_salvage.campaign import replay
-from usv_salvage.campaign.ranges import default_ranges_path
 from usv_salvage.controller import HeadingSpeedController
 from usv_salvage.params import PAPER_SIM, TABLE1_GAINS
 from usv_salvage.salvage import Phase, PhaseMachine, SalvageParams, TerminalGuidance
@@ -154,23 +153,44 @@ def test_weathervane_turns_the_hold_heading_towards_the_drift(kw, turns):
         assert g._psi_hold == 0.0
 
 
-def _ranges_without_weathervane(tmp_path: Path) -> Path:
+# One mission of the shipped Monte Carlo ranges (seed 0, run 84, drawn before drop-outs and
+# outliers joined the ranges): target 58 m away with 0.099 m/s leeway, fixed here so the test
+# does not depend on the ranges file.
+RUN_84 = """
+[campaign]
+scenario = "{scenario}"
+[target]
+drift_with_current = true
+[inputs]
+bearing_std_rad = 0.00343306607959039
+current_direction_rad = 1.7643398001166863
+current_speed_mps = 0.17119215867780593
+drift_direction_rad = 3.046953230007361
+drift_speed_mps = 0.09859209856003008
+dropout_probability = 0.0
+initial_heading_rad = 0.23875207428495715
+range_std_m = 0.06227165909101795
+target_bearing_rad = 2.066101583874584
+target_distance_m = 58.209513054697155
+"""
+
+
+def _run_84(tmp_path: Path, weathervane: bool) -> dict:
     mission = (builtin_dir() / "mission.toml").read_text()
-    mission = mission.replace("[salvage]\n", "[salvage]\nweathervane_gain_radpm = 0.0\n", 1)
-    (tmp_path / "mission_nowv.toml").write_text(mission)
-    ranges = default_ranges_path().read_text().replace('scenario = "mission"',
-                                                       'scenario = "mission_nowv.toml"', 1)
-    path = tmp_path / "ranges.toml"
-    path.write_text(ranges)
-    return path
+    if not weathervane:
+        mission = mission.replace("[salvage]\n", "[salvage]\nweathervane_gain_radpm = 0.0\n", 1)
+    name = f"mission_wv{int(weathervane)}.toml"
+    (tmp_path / name).write_text(mission)
+    ranges = tmp_path / f"ranges_wv{int(weathervane)}.toml"
+    ranges.write_text(RUN_84.format(scenario=name))
+    return replay(0, 84, ranges)
 
 
 def test_weathervane_keeps_a_leeway_target_captured(tmp_path):
-    # Monte Carlo seed 0, run 84: target 58 m away with 0.099 m/s leeway. Measured on 100 runs of
-    # that campaign: 73 captured without weathervaning, 87 with it (this run is one of the 14).
-    with_wv = replay(0, 84)
-    without = replay(0, 84, _ranges_without_weathervane(tmp_path))
-    assert with_wv["drift_speed_mps"] == pytest.approx(without["drift_speed_mps"])
+    # Measured on 100 runs of that campaign: 73 captured without weathervaning, 87 with it (this
+    # run is one of the 14).
+    with_wv = _run_84(tmp_path, True)
+    without = _run_84(tmp_path, False)
     assert with_wv["captured"] and not without["captured"]
     assert with_wv["final_distance_m"] < 6.25
 
@@ -214,3 +234,23 @@ def test_campaign_summary_counts_captured_once_and_hull_overlaps():
     s = summarize(table)
     assert (s["captured"], s["captured_once"], s["hull_overlap_runs"], s["failed_runs"]) == (1, 2, 1, 1)
     assert s["first_capture_s"]["median"] == pytest.approx(65.0)
+
+
+def test_sensor_outliers_frequency_and_unchanged_draws_when_off():
+    from usv_salvage.sim import Environment, TargetMotion
+
+    def observe(sensor: SensorModel, n: int = 4000) -> np.ndarray:
+        env = Environment(target=TargetMotion(30.0, 40.0, 0.0, 0.0), sensor=sensor)
+        rng = np.random.default_rng(7)
+        return np.array([env.observe_target(0.1 * k, 0.0, 0.0, rng) for k in range(n)])
+
+    clean = observe(SensorModel(bearing_std_rad=0.01, range_std_m=0.1))
+    same = observe(SensorModel(bearing_std_rad=0.01, range_std_m=0.1, outlier_probability=0.0))
+    np.testing.assert_array_equal(clean, same)       # the field at 0 draws nothing extra
+    wild = observe(SensorModel(bearing_std_rad=0.01, range_std_m=0.1, outlier_probability=0.2))
+    off = (np.abs(np.angle(np.exp(1j * (wild[:, 0] - math.atan2(40, 30))))) > 0.1) | \
+        (np.abs(wild[:, 1] - 50.0) > 1.0)
+    assert 0.17 < off.mean() < 0.21                  # 20 %, minus the few that land near the truth
+    assert np.all((wild[:, 1] >= 0.0) & (wild[:, 1] <= 2 * 51.0 + 10.0))
+    with pytest.raises(ValueError, match="outlier_probability"):
+        SensorModel(outlier_probability=1.5)

@@ -150,3 +150,16 @@ def test_experiment_gains_come_from_the_documented_tuning_study():
     shipped = load_scenario("experiment").gains
     for name in ("k_vp", "k_vi", "k_vd", "k_hp", "k_hi", "k_hd"):
         assert math.isclose(getattr(best, name), getattr(shipped, name), rel_tol=1e-6), name
+
+
+def test_outliers_are_gated_and_the_target_still_captured():
+    # 10 % of the detections are something else (random bearing and range): the estimator's gate
+    # rejects them (reject_code 5) and the terminal tracking still captures the target.
+    sc = load_scenario("target-stationary")
+    for key, value in (("bearing_std_rad", 0.01), ("range_std_m", 0.1), ("outlier_probability", 0.1)):
+        sc = sc.with_value("sensor", key, value)
+    run = run_scenario(sc, rng_seed=3)
+    codes = run.result.diagnostics["reject_code"]
+    n_steps = codes.size
+    assert 0.05 * n_steps < np.count_nonzero(codes == 5) < 0.15 * n_steps
+    assert run.summary["captured"] and not run.summary["hull_overlap"]

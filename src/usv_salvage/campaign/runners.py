@@ -33,6 +33,7 @@ MISSION_INPUT_KEYS = (
     "bearing_std_rad",        # perception noise
     "range_std_m",
     "dropout_probability",
+    "outlier_probability",    # perception reports something else (see sim.SensorModel)
 )
 MISSION_OUTCOME_KEYS = ("captured", "time_to_capture_s", "first_capture_s", "final_distance_m",
                         "min_distance_m", "hull_overlap", "cross_track_max_m", "phase_final")
@@ -135,7 +136,7 @@ class MissionRun:
         sections = copy.deepcopy(sc.sections)
         sections["target"] = target
         sensor = dict(sections.get("sensor", {}))
-        for key in ("bearing_std_rad", "range_std_m", "dropout_probability"):
+        for key in ("bearing_std_rad", "range_std_m", "dropout_probability", "outlier_probability"):
             if key in sample:
                 sensor[key] = float(sample[key])
         if sensor:

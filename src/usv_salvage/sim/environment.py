@@ -33,18 +33,26 @@ class TargetMotion:
 
 @dataclass(frozen=True)
 class SensorModel:
-    """Perception of the target: Gaussian noise on bearing and range, random drop-outs,
-    and a maximum detection range. All zero/infinite by default (perfect perception)."""
+    """Perception of the target: Gaussian noise on bearing and range, random drop-outs, outliers
+    and a maximum detection range. All zero/infinite by default (perfect perception).
+
+    An outlier is a detection of something else (a wave crest, another object): with
+    `outlier_probability` the measurement is replaced by a bearing uniform over the circle and a
+    range uniform in [0, 2 x true range + 10 m]. The controller's estimator must reject it (its
+    innovation gate); outliers are drawn after the noise, so `outlier_probability = 0` leaves
+    every other random draw of a run unchanged."""
 
     bearing_std_rad: float = 0.0
     range_std_m: float = 0.0
     dropout_probability: float = 0.0
     max_range_m: float = math.inf
+    outlier_probability: float = 0.0
 
     def __post_init__(self) -> None:
         check_nonnegative("sensor", "bearing_std_rad", self.bearing_std_rad)
         check_nonnegative("sensor", "range_std_m", self.range_std_m)
         check_range("sensor", "dropout_probability", self.dropout_probability, 0.0, 1.0)
+        check_range("sensor", "outlier_probability", self.outlier_probability, 0.0, 1.0)
         if not (self.max_range_m > 0.0):
             raise ValueError(f"sensor: field 'max_range_m' = {self.max_range_m!r}: expected > 0")
 
@@ -54,6 +62,7 @@ class SensorModel:
             self.bearing_std_rad == 0.0
             and self.range_std_m == 0.0
             and self.dropout_probability == 0.0
+            and self.outlier_probability == 0.0
             and math.isinf(self.max_range_m)
         )
 
@@ -96,4 +105,7 @@ class Environment:
                 return None
             bearing += self.sensor.bearing_std_rad * rng.standard_normal()
             rng_m = abs(rng_m + self.sensor.range_std_m * rng.standard_normal())
+            if self.sensor.outlier_probability > 0.0 and rng.random() < self.sensor.outlier_probability:
+                bearing = rng.uniform(-math.pi, math.pi)
+                rng_m = rng.uniform(0.0, 2.0 * rng_m + 10.0)
         return bearing, rng_m

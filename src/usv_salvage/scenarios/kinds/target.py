@@ -3,7 +3,8 @@
     [target]    x_m, y_m, vx_mps = 0, vy_mps = 0, drift_with_current = false
                 (drift_with_current = true: the target moves with the [current]; vx/vy must then
                 be absent)
-    [sensor]    bearing_std_rad, range_std_m, dropout_probability, max_range_m  (all optional;
+    [sensor]    bearing_std_rad, range_std_m, dropout_probability, max_range_m,
+                outlier_probability (all optional;
                 a noisy sensor needs `usv-salvage run --seed N`)
     [salvage]   any `SalvageParams` field (workspace_radius_m, approach_speed_mps, ...), and a
                 [salvage.estimator] table of `EstimatorParams` fields; its bearing_std_rad /
@@ -70,6 +71,7 @@ def read_sensor(scenario: Scenario) -> SensorModel:
         range_std_m=sec.number("range_std_m", 0.0, min_value=0.0),
         dropout_probability=sec.number("dropout_probability", 0.0, min_value=0.0, max_value=1.0),
         max_range_m=(sec.number("max_range_m", positive=True) if sec.has("max_range_m") else math.inf),
+        outlier_probability=sec.number("outlier_probability", 0.0, min_value=0.0, max_value=1.0),
     )
     sec.finish()
     return sensor
