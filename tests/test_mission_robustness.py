@@ -131,6 +131,26 @@ def test_replan_when_far_off_the_path():
     assert ra.cross_track_replans == 0
 
 
+def test_a_replan_that_would_loop_pivots_instead():
+    ra = _rapid(replan_interval_s=5.0)
+    nav = VesselState(psi_rad=0.0, u_mps=5.0)
+    target, tv, w = (400.0, 0.0), (0.0, 0.0), (0.0, 0.0)
+    ra.start(0.0, nav, target, tv, w, 0.0, 0.0)
+    assert ra.stage is RapidStage.FOLLOW                   # aligned: straight on
+    # The target is now 150 m abeam to port: a 200 m radius Dubins path to it loops.
+    moved = (0.0, 150.0)
+    cmd = ra.step(Observation(6.0, nav), 6.0, nav, moved, tv, w, 0.0, 0.0, 0.1)
+    assert ra.stage is RapidStage.PIVOT and ra.repivots == 1
+    assert cmd.output is None and cmd.u_d_mps == 0.0       # stop (zero speed through the water)
+    assert cmd.psi_d_rad > 1.0                             # and turn towards the target
+    # With rapid_pivot off the loop is followed.
+    ra = _rapid(replan_interval_s=5.0, rapid_pivot=False)
+    ra.start(0.0, nav, target, tv, w, 0.0, 0.0)
+    cmd = ra.step(Observation(6.0, nav), 6.0, nav, moved, tv, w, 0.0, 0.0, 0.1)
+    assert ra.stage is RapidStage.FOLLOW and cmd.output is not None
+    assert ra.path.length_m > 1.5 * 150.0
+
+
 def _hold_guidance(**kw) -> TerminalGuidance:
     return TerminalGuidance(PAPER_SIM, SalvageParams(**kw))
 

@@ -113,6 +113,9 @@ class SalvageParams(_Validated):
     rapid_pivot_tolerance_rad: float = _pos(0.1)
     rapid_pivot_yaw_rate_radps: float = _pos(0.05)
     rapid_pivot_timeout_s: float = _pos(90.0)
+    # ... and again, stopping first, whenever a re-plan gives a path longer than this many times
+    # the straight distance to its end (a Dubins loop: the target drifted abeam or behind) ...
+    rapid_loop_ratio: float = _pos(1.5)
     # ... re-plan from the current pose when the path is this far off (3 x Delta = 13 m) ...
     replan_cross_track_m: float = _pos(39.0)
     # ... ramp the speed reference from the speed through the water up to u_max over this ...

@@ -32,6 +32,13 @@ ranges, `usv-salvage montecarlo --runs 100 --seed 0`):
   every time the predicted end moved, degenerated into circling (measured without the pivot: 19
   of 100 missions captured, 50 still in rapid approach at 400 s, cross-track up to 130 m;
   captured 68 % with the initial heading within 0.5 rad of the bearing, 9 % otherwise).
+- PIVOT again when a re-plan gives a path longer than `rapid_loop_ratio` (1.5) times the straight
+  distance to its end: the stage commands zero speed through the water, so the boat first slows
+  down, then turns in place as above. Why: when the drifting target ends up abeam within a
+  turning radius (the pivot done, the boat accelerating, the current turning it), the Dubins
+  path loops, each re-plan loops again, and the boat circled for the whole 400 s (measured:
+  3 of 1000 Monte Carlo missions, seed 0, one ending 314 m from the target; run 688 now brakes
+  at 47.6 s).
 - The water velocity PLOS predicts with is updated every period (it was the estimate at the
   start of the phase: zero, since the target's velocity is not yet estimated then), its
   magnitude bounded by `plos_water_speed_max_mps` (1 m/s; a wrong 4.5 m/s estimate made the
@@ -139,6 +146,7 @@ class RapidApproach:
         self.plan_time_s = -math.inf
         self.plans = 0
         self.cross_track_replans = 0
+        self.repivots = 0
         self.stage = RapidStage.FOLLOW
         self.stage_start_s = 0.0
         self._ramp_from_mps = 0.0
@@ -191,6 +199,22 @@ class RapidApproach:
         # from what the propellers are doing now, not from rest.
         self.follower.set_propeller_estimate(n_left_rps, n_right_rps)
 
+    def _needs_loop(self, nav: VesselState) -> bool:
+        """The planned path is much longer than the straight line to its end (a Dubins loop)."""
+        end = self.planned_end
+        straight = math.hypot(end[0] - nav.x_m, end[1] - nav.y_m)  # type: ignore[index]
+        return bool(self.path.length_m > self.params.rapid_loop_ratio * straight + 1e-9)
+
+    def _pivot_command(self, nav: VesselState, end: tuple[float, float, float],
+                       water_v: tuple[float, float]) -> RapidCommand:
+        """Turn in place to the end pose's heading at zero speed through the water."""
+        ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
+        diag = {"rapid_stage_code": self.stage.code, "replans": float(self.plans),
+                "repivots": float(self.repivots),
+                "planned_end_x_m": end[0], "planned_end_y_m": end[1],
+                "pivot_heading_error_rad": wrap_angle(end[2] - nav.psi_rad)}
+        return RapidCommand(self.stage, None, end[2], water_v[0] * ch + water_v[1] * sh, diag)
+
     def _plos_water(self, water_v: tuple[float, float]) -> tuple[float, float]:
         """The water velocity for PLOS's prediction, its magnitude bounded."""
         cap = self.params.plos_water_speed_max_mps
@@ -221,11 +245,7 @@ class RapidApproach:
                 self.controller.reset()
                 self._follow(t_s, nav, target_xy, target_v, water_v, n_left_rps, n_right_rps)
             else:
-                ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
-                diag = {"rapid_stage_code": self.stage.code, "replans": float(self.plans),
-                        "planned_end_x_m": end[0], "planned_end_y_m": end[1],
-                        "pivot_heading_error_rad": wrap_angle(end[2] - nav.psi_rad)}
-                return RapidCommand(self.stage, None, end[2], water_v[0] * ch + water_v[1] * sh, diag)
+                return self._pivot_command(nav, end, water_v)
         follower = self.follower
         moved = math.hypot(end[0] - self.planned_end[0], end[1] - self.planned_end[1])
         last = follower.last_guidance
@@ -236,6 +256,13 @@ class RapidApproach:
             if far and not at_end:
                 self.cross_track_replans += 1
             self._plan(t_s, nav, target_xy, target_v)
+            if pr.rapid_pivot and self._needs_loop(nav):
+                # The new path would loop: stop and turn in place instead (see the docstring).
+                self.repivots += 1
+                self.stage = RapidStage.PIVOT
+                self.stage_start_s = t_s
+                self.planned_end = end
+                return self._pivot_command(nav, end, water_v)
             follower.set_path(self.path)
         follower.speed_mps = self._speed_mps(t_s)
         follower.current_estimate_mps = self._plos_water(water_v)
@@ -244,6 +271,7 @@ class RapidApproach:
         diag["rapid_stage_code"] = self.stage.code
         diag["replans"] = float(self.plans - 1)
         diag["cross_track_replans"] = float(self.cross_track_replans)
+        diag["repivots"] = float(self.repivots)
         diag["planned_end_x_m"] = self.planned_end[0]
         diag["planned_end_y_m"] = self.planned_end[1]
         output = ControlOutput(out.propellers, out.psi_d_rad, out.u_d_mps, out.phase, diag)
