@@ -17,6 +17,7 @@ from usv_salvage.salvage import Phase, PhaseMachine, SalvageParams, TerminalGuid
 from usv_salvage.salvage.estimator import EstimatorParams
 from usv_salvage.salvage.rapid import RapidApproach, RapidStage
 from usv_salvage.salvage.stt import PhaseInputs
+from usv_salvage.salvage.terminal import Stage
 from usv_salvage.scenarios import load_scenario, run_scenario
 from usv_salvage.scenarios.base import builtin_dir
 from usv_salvage.scenarios.kinds.target import estimator_noise_from_sensor
@@ -173,44 +174,45 @@ def test_weathervane_turns_the_hold_heading_towards_the_drift(kw, turns):
         assert g._psi_hold == 0.0
 
 
-# One mission of the shipped Monte Carlo ranges (seed 0, run 84, drawn before drop-outs and
-# outliers joined the ranges): target 58 m away with 0.099 m/s leeway, fixed here so the test
-# does not depend on the ranges file.
-RUN_84 = """
+# One mission of the shipped Monte Carlo ranges (seed 0, run 60), its inputs fixed here so the
+# test does not depend on the ranges file: target 77 m away with 0.068 m/s leeway, 9 % drop-outs
+# and 3 % outliers.
+RUN_60 = """
 [campaign]
 scenario = "{scenario}"
 [target]
 drift_with_current = true
 [inputs]
-bearing_std_rad = 0.00343306607959039
-current_direction_rad = 1.7643398001166863
-current_speed_mps = 0.17119215867780593
-drift_direction_rad = 3.046953230007361
-drift_speed_mps = 0.09859209856003008
-dropout_probability = 0.0
-initial_heading_rad = 0.23875207428495715
-range_std_m = 0.06227165909101795
-target_bearing_rad = 2.066101583874584
-target_distance_m = 58.209513054697155
+bearing_std_rad = 0.01558081396471581
+current_direction_rad = 0.4163955883989954
+current_speed_mps = 0.21319001493135686
+drift_direction_rad = -3.069785293406862
+drift_speed_mps = 0.06806856557154169
+dropout_probability = 0.09037843665333167
+initial_heading_rad = 1.1048017161923873
+outlier_probability = 0.03359554887895094
+range_std_m = 0.24291263989405
+target_bearing_rad = 2.132177940758167
+target_distance_m = 77.04076345540534
 """
 
 
-def _run_84(tmp_path: Path, weathervane: bool) -> dict:
+def _run_60(tmp_path: Path, weathervane: bool) -> dict:
     mission = (builtin_dir() / "mission.toml").read_text()
     if not weathervane:
         mission = mission.replace("[salvage]\n", "[salvage]\nweathervane_gain_radpm = 0.0\n", 1)
     name = f"mission_wv{int(weathervane)}.toml"
     (tmp_path / name).write_text(mission)
     ranges = tmp_path / f"ranges_wv{int(weathervane)}.toml"
-    ranges.write_text(RUN_84.format(scenario=name))
-    return replay(0, 84, ranges)
+    ranges.write_text(RUN_60.format(scenario=name))
+    return replay(0, 60, ranges)
 
 
 def test_weathervane_keeps_a_leeway_target_captured(tmp_path):
-    # Measured on 100 runs of that campaign: 73 captured without weathervaning, 87 with it (this
-    # run is one of the 14).
-    with_wv = _run_84(tmp_path, True)
-    without = _run_84(tmp_path, False)
+    # Measured on 100 runs of that campaign (seeds 0 / 1): 84 / 81 captured without weathervaning,
+    # 95 / 91 with it; this run is one of the 15 of seed 0 it makes the difference for.
+    with_wv = _run_60(tmp_path, True)
+    without = _run_60(tmp_path, False)
     assert with_wv["captured"] and not without["captured"]
     assert with_wv["final_distance_m"] < 6.25
 
@@ -274,3 +276,54 @@ def test_sensor_outliers_frequency_and_unchanged_draws_when_off():
     assert np.all((wild[:, 1] >= 0.0) & (wild[:, 1] <= 2 * 51.0 + 10.0))
     with pytest.raises(ValueError, match="outlier_probability"):
         SensorModel(outlier_probability=1.5)
+
+
+def test_hold_band_of_the_paper_boat():
+    g = _hold_guidance(workspace_radius_m=6.25)
+    lo, hi = g.lateral_band_m()
+    assert lo == pytest.approx(0.75 + 0.1)
+    assert hi == pytest.approx(6.25 - 0.15 * (6.25 - 0.75))
+
+
+@pytest.mark.parametrize("lateral_m, ahead_m, closing, forwards",
+                         [(6.0, 0.5, True, True), (6.0, -0.5, True, False), (0.6, 0.5, False, True)])
+def test_reposition_steps_sideways_towards_the_band_middle(lateral_m, ahead_m, closing, forwards):
+    g = _hold_guidance(workspace_radius_m=6.25)
+    lo, hi = g.lateral_band_m()
+    g._set_stage(Stage.HOLD)
+    g._psi_hold = 0.0
+    nav = VesselState(psi_rad=0.0)
+    target = (ahead_m, -lateral_m)                        # starboard of a boat heading east
+    for _ in range(19):                                   # 1.9 s: not yet (confirm time 2 s)
+        g._reposition_transitions(nav, *target, 0.1)
+    assert g.stage is Stage.HOLD
+    g._reposition_transitions(nav, *target, 0.1)
+    assert g.stage is Stage.REPOSITION and g._psi_hold == 0.0
+    psi_d, u = g._reposition_command(nav, *target)
+    # Moving forwards shifts the boat towards the side the bow is tilted to: clockwise (negative)
+    # to close on a starboard target; backwards the other way round.
+    tilt_sign = -1.0 if closing == forwards else 1.0
+    assert psi_d == pytest.approx(tilt_sign * 0.5)
+    assert u == 0.0                                       # turn first
+    aligned = VesselState(psi_rad=psi_d)
+    _, u = g._reposition_command(aligned, *target)
+    assert (u > 0.0) == forwards and u != 0.0
+    # Done once the abeam distance is near the band's middle: HOLD again, same hold heading.
+    mid = 0.5 * (lo + hi)
+    g._reposition_transitions(VesselState(y_m=-(lateral_m - mid)), *target, 0.1)
+    assert g.stage is Stage.HOLD and g._psi_hold == 0.0
+
+
+def test_target_inside_the_band_is_left_alone():
+    g = _hold_guidance(workspace_radius_m=6.25)
+    g._set_stage(Stage.HOLD)
+    g._psi_hold = 0.0
+    for _ in range(100):
+        g._reposition_transitions(VesselState(), 0.0, -3.0, 0.1)
+    assert g.stage is Stage.HOLD
+    off = _hold_guidance(workspace_radius_m=6.25, hold_reposition=False)
+    off._set_stage(Stage.HOLD)
+    off._psi_hold = 0.0
+    for _ in range(100):
+        off._reposition_transitions(VesselState(), 0.0, -6.0, 0.1)
+    assert off.stage is Stage.HOLD

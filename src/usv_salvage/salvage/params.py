@@ -152,6 +152,17 @@ class SalvageParams(_Validated):
     weathervane_deadband_mps: float = _nonneg(0.01)
     weathervane_rate_max_radps: float = _nonneg(0.02)
     weathervane_filter_s: float = _pos(5.0)
+    # Sideways step in HOLD (an addition, stage REPOSITION, see salvage/terminal.py): when the
+    # target has been abeam outside [b/2 + clearance, R - fraction x (R - b/2)] (R = workspace
+    # radius) for the confirm time, tilt the hold heading by the tilt angle and move along it
+    # until the target is within the tolerance of the band's middle (or the timeout).
+    hold_reposition: bool = _flag(True)
+    hold_hull_clearance_m: float = _nonneg(0.1)
+    hold_reach_margin_fraction: float = _nonneg(0.15)
+    reposition_confirm_s: float = _nonneg(2.0)
+    reposition_tilt_rad: float = _pos(0.5)
+    reposition_tolerance_m: float = _nonneg(0.2)
+    reposition_timeout_s: float = _pos(60.0)
     # --- keep-out (safety; see salvage/terminal.py) ----------------------------------------
     keepout_margin_m: float = _nonneg(1.0)
     keepout_horizon_s: float = _pos(10.0)

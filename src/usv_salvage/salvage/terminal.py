@@ -55,10 +55,27 @@ Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
   minus `weathervane_deadband_mps`), at most `weathervane_rate_max_radps`, so the hull comes round
   to lie along the drift. The drift is the target's lateral velocity relative to the boat plus
   the boat's own sway through the water (`track_sway`, the model's sway row). Measured on the
-  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs: seed 0 73 -> 87 captured, seed 1
-  -> 89 (91 and 91 with no deadband). The 0.01 m/s deadband: on the experiment boat, whose
+  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs, without -> with it: seed 0 84 -> 95
+  captured, seed 1 81 -> 91 (before REPOSITION existed: 73 -> 87 on seed 0, and 91 with no
+  deadband). The 0.01 m/s deadband: on the experiment boat, whose
   hydrodynamics are estimated, the sway estimate's error alone reads as ~0.01 m/s of drift and
   turned the hold heading for nothing (final distance 0.93 -> 1.36 m in `experiment`).
+
+- REPOSITION (an addition, `hold_reposition`): a sideways step out of HOLD. The boat cannot
+  move sideways, and nothing in HOLD controls the target's abeam distance, which drifts with the
+  sway left from braking, the leeway and the weathervaning's lag until the target leaves the
+  workspace (measured: 13 of 100 Monte Carlo missions captured and lost again, seed 0). When the
+  target has been abeam (in the hold frame) outside [b/2 + `hold_hull_clearance_m`,
+  R - `hold_reach_margin_fraction` (R - b/2)] (R = workspace radius; paper-sim [0.85, 5.43] m)
+  for `reposition_confirm_s`, the boat turns in place by `reposition_tilt_rad` (0.5 rad) off the
+  hold heading and moves along that heading, forwards if the target is ahead of the beam and
+  backwards otherwise, the tilt's sign chosen so the move shifts it towards (or away from) the
+  target, until the abeam distance is within `reposition_tolerance_m` of the band's middle; then
+  HOLD resumes with the same hold heading and its creep brings the target back abeam. Measured
+  (100 missions, seed 0): captured 87 -> 95 (seeds 1 and 2: 91 and 93 with it), hull overlaps
+  unchanged (2; 2 and 4 on seeds 1 and 2: a target closing sideways at 0.15 m/s is faster than
+  the boat can step). The clearance is 0.1 m
+  so that the experiment boat, which holds the dummy 0.13 m off its side, is left alone.
 
 Keep-out (decision, a safety layer the paper does not have): whatever the stage, when the
 target's straight-line track relative to the hull over `keepout_horizon_s` (10 s) comes within
@@ -107,6 +124,7 @@ class Stage(Enum):
     BRAKE = "brake"
     HOLD = "hold"
     MOVING = "moving"
+    REPOSITION = "reposition"   # an addition: a sideways step in HOLD (see the module docstring)
 
     @property
     def code(self) -> float:
@@ -146,6 +164,10 @@ class TerminalGuidance:
         self._evade_heading: float | None = None
         self._drift_lat_mps = 0.0
         self.hold_turn_rate_radps = 0.0
+        self._band_out_s = 0.0
+        self._repo_goal_m = 0.0
+        self._repo_sign = 1.0
+        self._repo_dir = 1.0
 
     def _set_stage(self, stage: Stage) -> bool:
         changed = stage is not self.stage
@@ -157,6 +179,7 @@ class TerminalGuidance:
         self._settle_heading = None
         self._drift_lat_mps = 0.0
         self.hold_turn_rate_radps = 0.0
+        self._band_out_s = 0.0
         return changed
 
     def reset_sway(self) -> None:
@@ -204,6 +227,63 @@ class TerminalGuidance:
         self._psi_hold = wrap_angle(self._psi_hold + rate * dt_s)
         self.hold_turn_rate_radps = rate
         return rate
+
+    def lateral_band_m(self) -> tuple[float, float]:
+        """Abeam distances of the target (hold frame) HOLD accepts: from the hull side plus
+        `hold_hull_clearance_m` to the workspace radius minus `hold_reach_margin_fraction` of the
+        gap between hull side and workspace radius."""
+        pr = self.params
+        half_b = 0.5 * self.vessel.beam_m
+        lo = half_b + pr.hold_hull_clearance_m
+        hi = pr.workspace_radius_m - pr.hold_reach_margin_fraction * (pr.workspace_radius_m - half_b)
+        return lo, max(hi, lo)
+
+    def _reposition_transitions(self, nav: VesselState, xt: float, yt: float, dt_s: float) -> None:
+        """HOLD -> REPOSITION when the target has been abeam outside the band for
+        `reposition_confirm_s`; REPOSITION -> HOLD when the step is done or times out."""
+        pr = self.params
+        if not pr.hold_reposition or self._psi_hold is None:
+            return
+        xh, yh = kp.body_offset(nav.x_m, nav.y_m, self._psi_hold, xt, yt)
+        lateral = -yh                      # > 0: to starboard of the hold heading
+        if self.stage is Stage.HOLD:
+            lo, hi = self.lateral_band_m()
+            outside = lateral > 0.0 and not lo <= lateral <= hi
+            self._band_out_s = self._band_out_s + dt_s if outside else 0.0
+            if self._band_out_s >= pr.reposition_confirm_s - 1e-9:
+                goal = 0.5 * (lo + hi)
+                psi_h = self._psi_hold
+                self._set_stage(Stage.REPOSITION)
+                self._psi_hold = psi_h
+                self._repo_goal_m = goal
+                self._repo_sign = 1.0 if lateral > goal else -1.0     # +1: move to starboard
+                self._repo_dir = 1.0 if xh >= 0.0 else -1.0           # ahead: forwards
+            return
+        remaining = self._repo_sign * (lateral - self._repo_goal_m)
+        if remaining <= pr.reposition_tolerance_m or self._settle_s >= pr.reposition_timeout_s - 1e-9:
+            psi_h = self._psi_hold
+            self._set_stage(Stage.HOLD)
+            self._psi_hold = psi_h
+        else:
+            self._settle_s += dt_s          # the stage's clock (reset by _set_stage)
+
+    def _reposition_command(self, nav: VesselState, xt: float, yt: float) -> tuple[float, float]:
+        """(psi_d, speed relative to the target) of the sideways step: tilt the heading by
+        `reposition_tilt_rad` so that moving along it (forwards or backwards, whichever also
+        brings the target back abeam) shifts the boat sideways; turn first, then move."""
+        pr = self.params
+        psi_h = self._psi_hold if self._psi_hold is not None else nav.psi_rad
+        # Moving at s along psi_h + phi shifts the boat by s sin(phi) to port: to shift it to
+        # starboard (sign +1) forwards, tilt clockwise.
+        phi = -pr.reposition_tilt_rad * self._repo_sign * self._repo_dir
+        psi_d = wrap_angle(psi_h + phi)
+        if abs(wrap_angle(psi_d - nav.psi_rad)) > pr.rapid_pivot_tolerance_rad:
+            return psi_d, 0.0
+        _, yh = kp.body_offset(nav.x_m, nav.y_m, psi_h, xt, yt)
+        remaining = max(self._repo_sign * (-yh - self._repo_goal_m), 0.0)
+        along = remaining / math.sin(pr.reposition_tilt_rad)
+        cap = pr.hold_speed_max_mps if self._repo_dir > 0 else pr.reverse_speed_max_mps
+        return psi_d, self._repo_dir * min(pr.hold_gain_1ps * along + 0.02, cap)
 
     def update(self, nav: VesselState, target_xy_m: tuple[float, float],
                target_v_mps: tuple[float, float], water_v_mps: tuple[float, float],
@@ -358,12 +438,14 @@ class TerminalGuidance:
                 reset_ctrl = self._set_stage(Stage.ALIGN)
         if self.stage is Stage.BRAKE and min(u_rel, release_speed_mps) <= pr.brake_stop_speed_mps:
             reset_ctrl = self._set_stage(Stage.HOLD)
-        if self.stage is Stage.HOLD:
+        if self.stage in (Stage.HOLD, Stage.REPOSITION):
             xb, yb = kp.body_offset(x, y, psi, xt, yt)
             inside = xb * xb + yb * yb <= pr.workspace_radius_m**2 and yb <= 0.0
             self._outside_s = 0.0 if inside else self._outside_s + dt_s
             if self._outside_s >= pr.reapproach_time_s - 1e-9:
                 reset_ctrl = self._set_stage(Stage.ALIGN)
+            else:
+                self._reposition_transitions(nav, xt, yt, dt_s)
         # Commands of the (possibly new) stage.
         stage = self.stage
         if stage is Stage.ALIGN:
@@ -373,6 +455,8 @@ class TerminalGuidance:
             psi_d, u_rel_d = psi_key, pr.approach_speed_mps
         elif stage is Stage.BRAKE:
             psi_d, u_rel_d, brake = (self._psi_hold if self._psi_hold is not None else psi), 0.0, True
+        elif stage is Stage.REPOSITION:
+            psi_d, u_rel_d = self._reposition_command(nav, xt, yt)
         else:  # HOLD
             rate = self._weathervane(nav, vtx, vty, dt_s)
             psi_d = self._psi_hold if self._psi_hold is not None else psi
