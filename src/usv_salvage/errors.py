@@ -43,3 +43,23 @@ class MeasurementError(UsvSalvageError, ValueError):
         self.value = value
         self.expected = expected
         super().__init__(f"measurement '{field}' = {value!r} rejected: expected {expected}")
+
+
+def read_toml_file(path: Any, source: str | None = None) -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable or malformed file is a ScenarioError naming the
+    file (`source`, default the path) and the problem."""
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    source = str(path) if source is None else source
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ScenarioError(source, "<file>", "file not found") from None
+    except OSError as exc:
+        raise ScenarioError(source, "<file>", f"cannot read: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "<file>", f"not valid TOML: {exc}") from None

@@ -22,7 +22,6 @@ and a run is fully defined by (its seed, this file).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -30,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_salvage.errors import ScenarioError
+from usv_salvage.errors import ScenarioError, read_toml_file
 from usv_salvage.scenarios.fields import Section
 
 
@@ -111,12 +110,7 @@ def load_ranges(path: str | Path | None = None) -> Ranges:
     """Read a ranges file (default: the shipped data/montecarlo.toml)."""
     path = Path(path) if path is not None else default_ranges_path()
     source = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(source, "<file>", "file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "<file>", f"not valid TOML: {exc}") from None
+    data = read_toml_file(path)
     ranges = Ranges.from_dict(data, source)
     scenario = ranges.scenario
     # A relative scenario path is relative to the ranges file, like gains_file in scenarios.

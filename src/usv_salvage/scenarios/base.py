@@ -15,14 +15,13 @@ kind's handler (see `KIND_HANDLERS`).
 from __future__ import annotations
 
 import copy
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Protocol
 
-from usv_salvage.errors import ParameterError, ScenarioError
+from usv_salvage.errors import ParameterError, ScenarioError, read_toml_file
 from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams, vessel_preset
 from usv_salvage.scenarios.fields import Section
 from usv_salvage.sim import ControlSystem, Environment, SimResult, VesselPlant, simulate
@@ -107,12 +106,7 @@ def load_gains_file(path: str | Path) -> ControllerGains:
     """Read a gains file: TOML with a [gains] table of the six eq. 25 names (what `tune` writes)."""
     path = Path(path)
     source = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(source, "<file>", "file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "<file>", f"not valid TOML: {exc}") from None
+    data = read_toml_file(path)
     sec = Section(data, source)
     gains = sec.section("gains")
     for key in list(data):
@@ -225,16 +219,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if not path.exists():
             raise ScenarioError(str(name_or_path), "<name>", "no such built-in scenario or file; "
                                 f"built-in: {', '.join(builtin_names())}")
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ScenarioError(source, "<file>", "file not found") from None
-    except OSError as exc:
-        raise ScenarioError(source, "<file>", f"cannot read: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "<file>", f"not valid TOML: {exc}") from None
+    data = read_toml_file(path, source)
     return parse_scenario(data, source, base_dir=path.parent)
 
 

@@ -8,7 +8,6 @@ dataclass: a bad value fails here with the field's name, never later as a NaN in
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -17,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_salvage.errors import ParameterError, ScenarioError
+from usv_salvage.errors import ParameterError, read_toml_file
 from usv_salvage.params import (
     GAIN_NAMES,
     PAPER_SIM,
@@ -314,16 +313,7 @@ def default_config() -> TuningConfig:
 def load_tuning_config(path: str | Path | None = None) -> TuningConfig:
     """Read a tuning file (default: the packaged data/tuning.toml)."""
     path = default_config_path() if path is None else Path(path)
-    source = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(source, "<file>", "file not found") from None
-    except OSError as exc:
-        raise ScenarioError(source, "<file>", f"cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "<file>", f"not valid TOML: {exc}") from None
-    return parse_tuning_config(data, source)
+    return parse_tuning_config(read_toml_file(path), str(path))
 
 
 def parse_tuning_config(data: Mapping[str, Any], source: str) -> TuningConfig:
