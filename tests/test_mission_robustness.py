@@ -174,45 +174,44 @@ def test_weathervane_turns_the_hold_heading_towards_the_drift(kw, turns):
         assert g._psi_hold == 0.0
 
 
-# One mission of the shipped Monte Carlo ranges (seed 0, run 60), its inputs fixed here so the
-# test does not depend on the ranges file: target 77 m away with 0.068 m/s leeway, 9 % drop-outs
-# and 3 % outliers.
-RUN_60 = """
+# One mission of the shipped Monte Carlo ranges (seed 0, run 61), its inputs fixed here so the
+# test does not depend on the ranges file: target 93 m away with 0.097 m/s leeway.
+RUN_61 = """
 [campaign]
 scenario = "{scenario}"
 [target]
 drift_with_current = true
 [inputs]
-bearing_std_rad = 0.01558081396471581
-current_direction_rad = 0.4163955883989954
-current_speed_mps = 0.21319001493135686
-drift_direction_rad = -3.069785293406862
-drift_speed_mps = 0.06806856557154169
-dropout_probability = 0.09037843665333167
-initial_heading_rad = 1.1048017161923873
-outlier_probability = 0.03359554887895094
-range_std_m = 0.24291263989405
-target_bearing_rad = 2.132177940758167
-target_distance_m = 77.04076345540534
+bearing_std_rad = 0.013159540482827201
+current_direction_rad = 1.1823668949378217
+current_speed_mps = 0.23530017105598652
+drift_direction_rad = -0.7141841820241042
+drift_speed_mps = 0.09731496989885793
+dropout_probability = 0.08205612326258314
+initial_heading_rad = 0.5762698146428242
+outlier_probability = 0.045342950534946476
+range_std_m = 0.3682161344425847
+target_bearing_rad = 0.29189995212995523
+target_distance_m = 92.59494617740043
 """
 
 
-def _run_60(tmp_path: Path, weathervane: bool) -> dict:
+def _run_61(tmp_path: Path, weathervane: bool) -> dict:
     mission = (builtin_dir() / "mission.toml").read_text()
     if not weathervane:
         mission = mission.replace("[salvage]\n", "[salvage]\nweathervane_gain_radpm = 0.0\n", 1)
     name = f"mission_wv{int(weathervane)}.toml"
     (tmp_path / name).write_text(mission)
     ranges = tmp_path / f"ranges_wv{int(weathervane)}.toml"
-    ranges.write_text(RUN_60.format(scenario=name))
-    return replay(0, 60, ranges)
+    ranges.write_text(RUN_61.format(scenario=name))
+    return replay(0, 61, ranges)
 
 
 def test_weathervane_keeps_a_leeway_target_captured(tmp_path):
-    # Measured on 100 runs of that campaign (seeds 0 / 1): 84 / 81 captured without weathervaning,
-    # 95 / 91 with it; this run is one of the 15 of seed 0 it makes the difference for.
-    with_wv = _run_60(tmp_path, True)
-    without = _run_60(tmp_path, False)
+    # Measured on 100 runs of that campaign (seeds 0 / 1): 85 / 80 captured without weathervaning,
+    # 90 / 91 with it; this run is one of the 11 of seed 0 it captures (it loses 6 others).
+    with_wv = _run_61(tmp_path, True)
+    without = _run_61(tmp_path, False)
     assert with_wv["captured"] and not without["captured"]
     assert with_wv["final_distance_m"] < 6.25
 
@@ -286,7 +285,7 @@ def test_hold_band_of_the_paper_boat():
 
 
 @pytest.mark.parametrize("lateral_m, ahead_m, closing, forwards",
-                         [(6.0, 0.5, True, True), (6.0, -0.5, True, False), (0.6, 0.5, False, True)])
+                         [(6.0, 0.5, True, True), (6.0, -0.5, True, False)])
 def test_reposition_steps_sideways_towards_the_band_middle(lateral_m, ahead_m, closing, forwards):
     g = _hold_guidance(workspace_radius_m=6.25)
     lo, hi = g.lateral_band_m()
@@ -320,6 +319,10 @@ def test_target_inside_the_band_is_left_alone():
     g._psi_hold = 0.0
     for _ in range(100):
         g._reposition_transitions(VesselState(), 0.0, -3.0, 0.1)
+    assert g.stage is Stage.HOLD
+    # Too close is left to the keep-out: turning in place would swing the hull towards it.
+    for _ in range(100):
+        g._reposition_transitions(VesselState(), 0.5, -0.8, 0.1)
     assert g.stage is Stage.HOLD
     off = _hold_guidance(workspace_radius_m=6.25, hold_reposition=False)
     off._set_stage(Stage.HOLD)

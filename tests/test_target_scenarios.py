@@ -163,3 +163,14 @@ def test_outliers_are_gated_and_the_target_still_captured():
     n_steps = codes.size
     assert 0.05 * n_steps < np.count_nonzero(codes == 5) < 0.15 * n_steps
     assert run.summary["captured"] and not run.summary["hull_overlap"]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_experiment_boat_under_perception_noise_never_overlaps_the_dummy(seed):
+    # The reproduce report's noise table; a sideways step towards the hull once broke this
+    # (salvage/terminal.py, REPOSITION).
+    sc = load_scenario("experiment")
+    for key, value in (("bearing_std_rad", 0.01), ("range_std_m", 0.1), ("dropout_probability", 0.1)):
+        sc = sc.with_value("sensor", key, value)
+    s = run_scenario(sc, rng_seed=seed).summary
+    assert s["captured"] and not s["hull_overlap"] and s["min_distance_m"] > 0.5

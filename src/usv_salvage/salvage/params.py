@@ -153,9 +153,9 @@ class SalvageParams(_Validated):
     weathervane_rate_max_radps: float = _nonneg(0.02)
     weathervane_filter_s: float = _pos(5.0)
     # Sideways step in HOLD (an addition, stage REPOSITION, see salvage/terminal.py): when the
-    # target has been abeam outside [b/2 + clearance, R - fraction x (R - b/2)] (R = workspace
-    # radius) for the confirm time, tilt the hold heading by the tilt angle and move along it
-    # until the target is within the tolerance of the band's middle (or the timeout).
+    # target has been abeam beyond R - fraction x (R - b/2) (R = workspace radius) for the
+    # confirm time, tilt the hold heading by the tilt angle and move along it until the target is
+    # within the tolerance of the middle of [b/2 + clearance, that far edge] (or the timeout).
     hold_reposition: bool = _flag(True)
     hold_hull_clearance_m: float = _nonneg(0.1)
     hold_reach_margin_fraction: float = _nonneg(0.15)

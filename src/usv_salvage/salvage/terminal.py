@@ -55,8 +55,8 @@ Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
   minus `weathervane_deadband_mps`), at most `weathervane_rate_max_radps`, so the hull comes round
   to lie along the drift. The drift is the target's lateral velocity relative to the boat plus
   the boat's own sway through the water (`track_sway`, the model's sway row). Measured on the
-  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs, without -> with it: seed 0 84 -> 95
-  captured, seed 1 81 -> 91 (before REPOSITION existed: 73 -> 87 on seed 0, and 91 with no
+  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs, without -> with it: seed 0 85 -> 90
+  captured, seed 1 80 -> 91 (before REPOSITION existed: 73 -> 87 on seed 0, and 91 with no
   deadband). The 0.01 m/s deadband: on the experiment boat, whose
   hydrodynamics are estimated, the sway estimate's error alone reads as ~0.01 m/s of drift and
   turned the hold heading for nothing (final distance 0.93 -> 1.36 m in `experiment`).
@@ -64,18 +64,18 @@ Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
 - REPOSITION (an addition, `hold_reposition`): a sideways step out of HOLD. The boat cannot
   move sideways, and nothing in HOLD controls the target's abeam distance, which drifts with the
   sway left from braking, the leeway and the weathervaning's lag until the target leaves the
-  workspace (measured: 13 of 100 Monte Carlo missions captured and lost again, seed 0). When the
-  target has been abeam (in the hold frame) outside [b/2 + `hold_hull_clearance_m`,
-  R - `hold_reach_margin_fraction` (R - b/2)] (R = workspace radius; paper-sim [0.85, 5.43] m)
-  for `reposition_confirm_s`, the boat turns in place by `reposition_tilt_rad` (0.5 rad) off the
-  hold heading and moves along that heading, forwards if the target is ahead of the beam and
-  backwards otherwise, the tilt's sign chosen so the move shifts it towards (or away from) the
-  target, until the abeam distance is within `reposition_tolerance_m` of the band's middle; then
-  HOLD resumes with the same hold heading and its creep brings the target back abeam. Measured
-  (100 missions, seed 0): captured 87 -> 95 (seeds 1 and 2: 91 and 93 with it), hull overlaps
-  unchanged (2; 2 and 4 on seeds 1 and 2: a target closing sideways at 0.15 m/s is faster than
-  the boat can step). The clearance is 0.1 m
-  so that the experiment boat, which holds the dummy 0.13 m off its side, is left alone.
+  workspace (measured: 13 of 100 Monte Carlo missions captured and lost again, seed 0). The
+  abeam band is [b/2 + `hold_hull_clearance_m`, R - `hold_reach_margin_fraction` (R - b/2)]
+  (R = workspace radius; paper-sim [0.85, 5.43] m). When the target has been abeam (in the hold
+  frame) beyond its far edge for `reposition_confirm_s`, the boat turns in place by
+  `reposition_tilt_rad` (0.5 rad) towards the target's side (bow towards it when the target is
+  ahead of the beam, stern when behind) and moves along that heading, forwards or backwards
+  respectively, until the abeam distance is within `reposition_tolerance_m` of the band's
+  middle; then HOLD resumes with the same hold heading and its creep brings the target back
+  abeam. A target too close is left to the keep-out (see `_reposition_transitions`). Measured
+  (100 missions, seed 0): captured 87 -> 90 (seeds 1 and 2: 91 and 95 with it), hull overlaps
+  unchanged (2; 3 and 4 on seeds 1 and 2: a target closing sideways at 0.15 m/s is faster than
+  the boat can step).
 
 Keep-out (decision, a safety layer the paper does not have): whatever the stage, when the
 target's straight-line track relative to the hull over `keepout_horizon_s` (10 s) comes within
@@ -248,7 +248,12 @@ class TerminalGuidance:
         lateral = -yh                      # > 0: to starboard of the hold heading
         if self.stage is Stage.HOLD:
             lo, hi = self.lateral_band_m()
-            outside = lateral > 0.0 and not lo <= lateral <= hi
+            # Beyond the far edge only. A near-edge step (target too close) was tried: +5 captures
+            # of 100 Monte Carlo missions, but turning in place by the tilt swings the hull
+            # towards a target close abeam, and on the experiment boat (slow to turn, holding the
+            # dummy 0.1 m off its side) it put the hull over the dummy in 2 of 3 noisy runs, even
+            # with the start and abort checks on the clearance. Too close is the keep-out's job.
+            outside = lateral > hi
             self._band_out_s = self._band_out_s + dt_s if outside else 0.0
             if self._band_out_s >= pr.reposition_confirm_s - 1e-9:
                 goal = 0.5 * (lo + hi)
