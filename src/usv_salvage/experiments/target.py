@@ -115,8 +115,10 @@ def run_target_experiments(out_dir: Path) -> ExperimentOutcome:
               f"captured {_fmt(st['captured'])}, {st['final_distance_m']:.2f} m < "
               f"{st['workspace_radius_m']:.2f} m, starboard {_fmt(st['target_on_starboard'])}",
               st["captured"] and not st["hull_overlap"] and st["min_distance_m"] > 0.0),
-        Claim("Fig. 16: final distance", "3.20 m", f"{st['final_distance_m']:.2f} m (brakes at the "
-              "tangent point, ~R_s = 5 m)", abs(st["final_distance_m"] - 3.20) < 1.0),
+        Claim("Fig. 16: final distance", "3.20 m",
+              f"{st['final_distance_m']:.2f} m (brakes at the tangent point, ~R_s = 5 m; the HOLD "
+              "step towards the band middle still under way)",
+              abs(st["final_distance_m"] - 3.20) < 1.0),
         Claim("Fig. 17b: distance first grows, peaks at ~5.5 s", "5.5 s",
               f"{_fmt(mv['first_distance_peak_s'], 1)} s",
               mv["first_distance_peak_s"] is not None and abs(mv["first_distance_peak_s"] - 5.5) <= 3.0),
