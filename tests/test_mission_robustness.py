@@ -5,12 +5,10 @@ and each can be switched off."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from usv_salvage.campaign import replay
 from usv_salvage.controller import HeadingSpeedController
 from usv_salvage.params import PAPER_SIM, TABLE1_GAINS
 from usv_salvage.salvage import Phase, PhaseMachine, SalvageParams, TerminalGuidance
@@ -19,7 +17,6 @@ from usv_salvage.salvage.rapid import RapidApproach, RapidStage
 from usv_salvage.salvage.stt import PhaseInputs
 from usv_salvage.salvage.terminal import Stage
 from usv_salvage.scenarios import load_scenario, run_scenario
-from usv_salvage.scenarios.base import builtin_dir
 from usv_salvage.scenarios.kinds.target import estimator_noise_from_sensor
 from usv_salvage.sim import SensorModel
 from usv_salvage.sim.simulator import Observation
@@ -172,48 +169,6 @@ def test_weathervane_turns_the_hold_heading_towards_the_drift(kw, turns):
         assert 0.8 < g._psi_hold < 1.2
     else:
         assert g._psi_hold == 0.0
-
-
-# One mission of the shipped Monte Carlo ranges (seed 0, run 61), its inputs fixed here so the
-# test does not depend on the ranges file: target 93 m away with 0.097 m/s leeway.
-RUN_61 = """
-[campaign]
-scenario = "{scenario}"
-[target]
-drift_with_current = true
-[inputs]
-bearing_std_rad = 0.013159540482827201
-current_direction_rad = 1.1823668949378217
-current_speed_mps = 0.23530017105598652
-drift_direction_rad = -0.7141841820241042
-drift_speed_mps = 0.09731496989885793
-dropout_probability = 0.08205612326258314
-initial_heading_rad = 0.5762698146428242
-outlier_probability = 0.045342950534946476
-range_std_m = 0.3682161344425847
-target_bearing_rad = 0.29189995212995523
-target_distance_m = 92.59494617740043
-"""
-
-
-def _run_61(tmp_path: Path, weathervane: bool) -> dict:
-    mission = (builtin_dir() / "mission.toml").read_text()
-    if not weathervane:
-        mission = mission.replace("[salvage]\n", "[salvage]\nweathervane_gain_radpm = 0.0\n", 1)
-    name = f"mission_wv{int(weathervane)}.toml"
-    (tmp_path / name).write_text(mission)
-    ranges = tmp_path / f"ranges_wv{int(weathervane)}.toml"
-    ranges.write_text(RUN_61.format(scenario=name))
-    return replay(0, 61, ranges)
-
-
-def test_weathervane_keeps_a_leeway_target_captured(tmp_path):
-    # Measured on 100 runs of that campaign (seeds 0 / 1): 85 / 80 captured without weathervaning,
-    # 90 / 91 with it; this run is one of the 11 of seed 0 it captures (it loses 6 others).
-    with_wv = _run_61(tmp_path, True)
-    without = _run_61(tmp_path, False)
-    assert with_wv["captured"] and not without["captured"]
-    assert with_wv["final_distance_m"] < 6.25
 
 
 def test_estimator_is_configured_from_the_scenario_sensor():

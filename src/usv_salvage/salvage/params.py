@@ -164,10 +164,12 @@ class SalvageParams(_Validated):
     reposition_tolerance_m: float = _nonneg(0.2)
     reposition_timeout_s: float = _pos(60.0)
     # --- keep-out (safety; see salvage/terminal.py) ----------------------------------------
+    # Horizon 20 s and evasion at 1 m/s (were 10 s and 0.5 m/s): a target closing sideways at
+    # 0.15-0.2 m/s has to be seen early and cleared past a hull end fast (terminal.py, measured).
     keepout_margin_m: float = _nonneg(1.0)
-    keepout_horizon_s: float = _pos(10.0)
+    keepout_horizon_s: float = _pos(20.0)
     keepout_closing_m: float = _nonneg(0.2)
-    evade_speed_mps: float = _pos(0.5)
+    evade_speed_mps: float = _pos(1.0)
     # --- moving target (eqs. 19-20) -------------------------------------------------------
     k_pt_1ps: float = _nonneg(0.1)
     k_it_1ps2: float = _nonneg(0.002)

@@ -55,9 +55,9 @@ Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
   minus `weathervane_deadband_mps`), at most `weathervane_rate_max_radps`, so the hull comes round
   to lie along the drift. The drift is the target's lateral velocity relative to the boat plus
   the boat's own sway through the water (`track_sway`, the model's sway row). Measured on the
-  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs, without -> with it: seed 0 85 -> 90
-  captured, seed 1 80 -> 91 (before REPOSITION existed: 73 -> 87 on seed 0, and 91 with no
-  deadband). The 0.01 m/s deadband: on the experiment boat, whose
+  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs, without -> with it: seed 0 86 -> 94
+  captured, seed 1 86 -> 90 (before REPOSITION and the present keep-out settings: 73 -> 87 on
+  seed 0, and 91 with no deadband). The 0.01 m/s deadband: on the experiment boat, whose
   hydrodynamics are estimated, the sway estimate's error alone reads as ~0.01 m/s of drift and
   turned the hold heading for nothing (final distance 0.93 -> 1.36 m in `experiment`).
 
@@ -73,12 +73,12 @@ Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
   respectively, until the abeam distance is within `reposition_tolerance_m` of the band's
   middle; then HOLD resumes with the same hold heading and its creep brings the target back
   abeam. A target too close is left to the keep-out (see `_reposition_transitions`). Measured
-  (100 missions, seed 0): captured 87 -> 90 (seeds 1 and 2: 91 and 95 with it), hull overlaps
+  with the earlier keep-out settings (10 s, 0.5 m/s; 100 missions, seed 0): captured 87 -> 90 (seeds 1 and 2: 91 and 95 with it), hull overlaps
   unchanged (2; 3 and 4 on seeds 1 and 2: a target closing sideways at 0.15 m/s is faster than
   the boat can step).
 
 Keep-out (decision, a safety layer the paper does not have): whatever the stage, when the
-target's straight-line track relative to the hull over `keepout_horizon_s` (10 s) comes within
+target's straight-line track relative to the hull over `keepout_horizon_s` (20 s) comes within
 `keepout_margin_m` (1 m, at most a quarter of the gap between hull side and auxiliary circle) of
 the L x b rectangle while closing on it, the speed is overridden by whichever of
 {+evade, 0, -reverse_max} through the water keeps the largest clearance, at the heading the
@@ -89,7 +89,12 @@ courses x 3 speeds 0.2/0.5/1 m/s x 4 starts 6-40 m away, 250 s): co-drifting tar
 starting at rest over ground, i.e. sliding through the water): 93 captured, hull passes in 7
 runs (15 without the keep-out); moving target (no current): 90 captured (the six others are
 0.2 m/s targets not converged within 250 s), hull passes in 11 runs (22 without), all but one
-with a 1 m/s target or a start 6 m from it. There is no collision avoidance beyond this.
+with a 1 m/s target or a start 6 m from it (those figures with a 10 s horizon and 0.5 m/s
+evasion). With drop-outs, outliers and leeway in the Monte Carlo missions, the hull passed over
+the target in 32 of 1000 (seed 0), all in HOLD, the target closing sideways at 0.15-0.2 m/s from
+1.5-2 m abeam: too late to see at 10 s and too slow to clear at 0.5 m/s. With 20 s and 1 m/s:
+2 of those 32 (captured 25 of them either way); 100 missions, seeds 0 / 1: overlaps 2 -> 0 and
+3 -> 1, captured 90 -> 94 and 91 -> 90. There is no collision avoidance beyond this.
 
 Moving logic (eqs. 19-20): key point from the relative velocity's course, heading to the aim
 point of `keypoint.moving_aim_point`, speed
