@@ -73,9 +73,9 @@ Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
   respectively, until the abeam distance is within `reposition_tolerance_m` of the band's
   middle; then HOLD resumes with the same hold heading and its creep brings the target back
   abeam. A target too close is left to the keep-out (see `_reposition_transitions`). Measured
-  with the earlier keep-out settings (10 s, 0.5 m/s; 100 missions, seed 0): captured 87 -> 90 (seeds 1 and 2: 91 and 95 with it), hull overlaps
-  unchanged (2; 3 and 4 on seeds 1 and 2: a target closing sideways at 0.15 m/s is faster than
-  the boat can step).
+  with the earlier keep-out settings (10 s, 0.5 m/s), 100 missions, seed 0: captured 87 -> 90
+  (seeds 1 and 2: 91 and 95 with it), hull overlaps unchanged (2; 3 and 4 on seeds 1 and 2: a
+  target closing sideways at 0.15 m/s is faster than the boat can step).
 
 Keep-out (decision, a safety layer the paper does not have): whatever the stage, when the
 target's straight-line track relative to the hull over `keepout_horizon_s` (20 s) comes within
