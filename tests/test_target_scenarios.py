@@ -174,3 +174,13 @@ def test_experiment_boat_under_perception_noise_never_overlaps_the_dummy(seed):
         sc = sc.with_value("sensor", key, value)
     s = run_scenario(sc, rng_seed=seed).summary
     assert s["captured"] and not s["hull_overlap"] and s["min_distance_m"] > 0.5
+
+
+def test_bad_estimator_value_names_the_field(tmp_path):
+    from usv_salvage.scenarios.base import builtin_dir
+
+    text = (builtin_dir() / "target-stationary.toml").read_text()
+    path = tmp_path / "bad.toml"
+    path.write_text(text + "\n[salvage.estimator]\ngate_sigma = -1.0\n")
+    with pytest.raises(ScenarioError, match=r"estimator.*gate_sigma.*-1\.0"):
+        run_scenario(load_scenario(path))

@@ -288,9 +288,8 @@ class SalvageController:
             diag.update(rc.diagnostics)
             if rc.output is None:
                 # PIVOT: turn in place with the shaped PID of the slow phases.
-                ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
                 cmd, u_d, diag_track = self._track(nav, rc.psi_d_rad, rc.u_d_mps,
-                                                   water_v[0] * ch + water_v[1] * sh, dt_s)
+                                                   nav.u_mps - water_speed, dt_s)
                 psi_d = rc.psi_d_rad
                 diag.update(diag_track)
             else:

@@ -118,8 +118,6 @@ class SalvageParams(_Validated):
     rapid_loop_ratio: float = _pos(1.5)
     # ... re-plan from the current pose when the path is this far off (3 x Delta = 13 m) ...
     replan_cross_track_m: float = _pos(39.0)
-    # ... ramp the speed reference from the speed through the water up to u_max over this ...
-    rapid_speed_ramp_s: float = _nonneg(0.0)
     # ... and bound the water velocity PLOS's prediction model is given (a wrong estimate must
     # not make the prediction diverge: measured, a 4.5 m/s one did).
     plos_water_speed_max_mps: float = _nonneg(1.0)

@@ -45,7 +45,6 @@ ranges, `usv-salvage montecarlo --runs 100 --seed 0`):
   prediction leave the finite numbers, and the run stopped on the non-finite diagnostic).
 - Re-plan from the current pose when |y_e| exceeds `replan_cross_track_m` (3 Delta = 39 m; at
   most every `replan_interval_s`): chasing a path that far away is slower than a new one.
-- Optional speed ramp (`rapid_speed_ramp_s`, default 0 = off, the paper's step to u_max).
 """
 
 from __future__ import annotations
@@ -149,7 +148,6 @@ class RapidApproach:
         self.repivots = 0
         self.stage = RapidStage.FOLLOW
         self.stage_start_s = 0.0
-        self._ramp_from_mps = 0.0
 
     def _plan(self, t_s: float, nav: VesselState, target_xy: tuple[float, float],
               target_v: tuple[float, float]) -> None:
@@ -190,9 +188,7 @@ class RapidApproach:
         self.stage_start_s = t_s
         self._plan(t_s, nav, target_xy, target_v)
         law = make_guidance(self.law_name, self.vessel, self.gains, **self.law_overrides)
-        ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
-        self._ramp_from_mps = max(0.0, nav.u_mps - (water_v[0] * ch + water_v[1] * sh))
-        self.follower = PathFollowingSystem(self.path, law, self.controller, self._speed_mps(t_s),
+        self.follower = PathFollowingSystem(self.path, law, self.controller, self.params.rapid_speed_mps,
                                             current_estimate_mps=self._plos_water(water_v))
         self.follower.reset()
         # The follower reproduces the actuators from its own commands (for PLOS); it must start
@@ -209,7 +205,7 @@ class RapidApproach:
                        water_v: tuple[float, float]) -> RapidCommand:
         """Turn in place to the end pose's heading at zero speed through the water."""
         ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
-        diag = {"rapid_stage_code": self.stage.code, "replans": float(self.plans),
+        diag = {"rapid_stage_code": self.stage.code, "replans": float(max(self.plans - 1, 0)),
                 "repivots": float(self.repivots),
                 "planned_end_x_m": end[0], "planned_end_y_m": end[1],
                 "pivot_heading_error_rad": wrap_angle(end[2] - nav.psi_rad)}
@@ -221,15 +217,6 @@ class RapidApproach:
         speed = math.hypot(water_v[0], water_v[1])
         scale = 1.0 if speed <= cap else cap / speed
         return float(water_v[0] * scale), float(water_v[1] * scale)
-
-    def _speed_mps(self, t_s: float) -> float:
-        """The follower's speed: u_max, or the ramp from the speed through the water towards it."""
-        pr = self.params
-        if pr.rapid_speed_ramp_s <= 0.0:
-            return pr.rapid_speed_mps
-        frac = min(max((t_s - self.stage_start_s) / pr.rapid_speed_ramp_s, 0.0), 1.0)
-        u0 = min(self._ramp_from_mps, pr.rapid_speed_mps)
-        return u0 + frac * (pr.rapid_speed_mps - u0)
 
     def step(self, obs: Any, t_s: float, nav: VesselState, target_xy: tuple[float, float],
              target_v: tuple[float, float], water_v: tuple[float, float],
@@ -264,12 +251,11 @@ class RapidApproach:
                 self.planned_end = end
                 return self._pivot_command(nav, end, water_v)
             follower.set_path(self.path)
-        follower.speed_mps = self._speed_mps(t_s)
         follower.current_estimate_mps = self._plos_water(water_v)
         out = follower.step(obs, dt_s)
         diag = dict(out.diagnostics)
         diag["rapid_stage_code"] = self.stage.code
-        diag["replans"] = float(self.plans - 1)
+        diag["replans"] = float(max(self.plans - 1, 0))
         diag["cross_track_replans"] = float(self.cross_track_replans)
         diag["repivots"] = float(self.repivots)
         diag["planned_end_x_m"] = self.planned_end[0]

@@ -117,10 +117,13 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from usv_salvage.angles import wrap_angle
+from usv_salvage.model import vessel_derivative
 from usv_salvage.params import VesselParams
 from usv_salvage.salvage import keypoint as kp
 from usv_salvage.salvage.params import SalvageParams
 from usv_salvage.types import VesselState
+
+REPOSITION_MIN_SPEED_MPS = 0.02
 
 
 class Stage(Enum):
@@ -153,6 +156,7 @@ class TerminalGuidance:
     def __init__(self, vessel: VesselParams, params: SalvageParams) -> None:
         self.vessel = vessel
         self.params = params
+        self._p = vessel.as_array()
         self.reset_sway()
         self.reset()
 
@@ -173,6 +177,7 @@ class TerminalGuidance:
         self._repo_goal_m = 0.0
         self._repo_sign = 1.0
         self._repo_dir = 1.0
+        self._repo_s = 0.0
 
     def _set_stage(self, stage: Stage) -> bool:
         changed = stage is not self.stage
@@ -195,23 +200,23 @@ class TerminalGuidance:
     def track_sway(self, nav: VesselState, water_v_mps: tuple[float, float], dt_s: float) -> None:
         """Follow the boat's sway through the water, every control period of every phase.
 
-        The sway row of the vessel model written in relative velocities,
-            ds/dt = -(Y_v / m_v) s - (m_u / m_v) u_r r,   u_r = u - w . h,
-        does not contain the current (w = the water velocity the controller assumes: the
-        target's under `target_drift`). It starts from the sway relative to that water frame
-        (exact when the target does not drift through the water; the error dies out with
-        m_v / Y_v = 29 s on paper-sim)."""
+        In the frame of a constant current the vessel model is the model without current, in
+        relative velocities (u_r = u - w . h, s = sway through the water), and its sway row does
+        not depend on w: so `model.vessel_derivative` with zero current, fed (u_r, s, r), gives
+        ds/dt (w = the water velocity the controller assumes: the target's under
+        `target_drift`). It starts from the sway relative to that water frame (exact when the
+        target does not drift through the water; the error dies out with m_v / Y_v = 29 s on
+        paper-sim)."""
         ch, sh = math.cos(nav.psi_rad), math.sin(nav.psi_rad)
         wx, wy = water_v_mps
         if not self._sway_valid:
             self.sway_through_water_mps = nav.v_mps - (-wx * sh + wy * ch)
             self._sway_valid = True
             return
-        ves = self.vessel
         u_r = nav.u_mps - (wx * ch + wy * sh)
-        s_dot = -(ves.y_v_kgps / ves.m_v_kg) * self.sway_through_water_mps \
-            - (ves.m_u_kg / ves.m_v_kg) * u_r * nav.r_radps
-        self.sway_through_water_mps += s_dot * dt_s
+        s_dot = vessel_derivative(nav.psi_rad, u_r, self.sway_through_water_mps, nav.r_radps,
+                                  0.0, 0.0, self._p, 0.0, 0.0)[4]
+        self.sway_through_water_mps += float(s_dot) * dt_s
 
     def _weathervane(self, nav: VesselState, vtx: float, vty: float, dt_s: float) -> float:
         """Turn the hold heading towards the target's drift relative to the water (see the module
@@ -268,14 +273,14 @@ class TerminalGuidance:
                 self._repo_goal_m = goal
                 self._repo_sign = 1.0 if lateral > goal else -1.0     # +1: move to starboard
                 self._repo_dir = 1.0 if xh >= 0.0 else -1.0           # ahead: forwards
+                self._repo_s = 0.0
             return
+        self._repo_s += dt_s
         remaining = self._repo_sign * (lateral - self._repo_goal_m)
-        if remaining <= pr.reposition_tolerance_m or self._settle_s >= pr.reposition_timeout_s - 1e-9:
+        if remaining <= pr.reposition_tolerance_m or self._repo_s >= pr.reposition_timeout_s - 1e-9:
             psi_h = self._psi_hold
             self._set_stage(Stage.HOLD)
             self._psi_hold = psi_h
-        else:
-            self._settle_s += dt_s          # the stage's clock (reset by _set_stage)
 
     def _reposition_command(self, nav: VesselState, xt: float, yt: float) -> tuple[float, float]:
         """(psi_d, speed relative to the target) of the sideways step: tilt the heading by
@@ -287,13 +292,16 @@ class TerminalGuidance:
         # starboard (sign +1) forwards, tilt clockwise.
         phi = -pr.reposition_tilt_rad * self._repo_sign * self._repo_dir
         psi_d = wrap_angle(psi_h + phi)
+        # Turn first, to the same tolerance as the rapid approach's pivot.
         if abs(wrap_angle(psi_d - nav.psi_rad)) > pr.rapid_pivot_tolerance_rad:
             return psi_d, 0.0
         _, yh = kp.body_offset(nav.x_m, nav.y_m, psi_h, xt, yt)
         remaining = max(self._repo_sign * (-yh - self._repo_goal_m), 0.0)
         along = remaining / math.sin(pr.reposition_tilt_rad)
         cap = pr.hold_speed_max_mps if self._repo_dir > 0 else pr.reverse_speed_max_mps
-        return psi_d, self._repo_dir * min(pr.hold_gain_1ps * along + 0.02, cap)
+        # The creep law of HOLD on the distance left along the tilted heading, plus a floor so
+        # the last centimetres do not take minutes.
+        return psi_d, self._repo_dir * min(pr.hold_gain_1ps * along + REPOSITION_MIN_SPEED_MPS, cap)
 
     def update(self, nav: VesselState, target_xy_m: tuple[float, float],
                target_v_mps: tuple[float, float], water_v_mps: tuple[float, float],
