@@ -1,6 +1,7 @@
-"""The mission's additions to the paper (pivot, early brake, cross-track re-plan, PLOS water
-bound, weathervaning in HOLD, the estimator configured from the sensor): each does what it says,
-and each can be switched off."""
+"""The mission's additions to the paper (pivot and re-pivot, early brake, cross-track re-plan,
+PLOS water bound, weathervaning and the sideways step in HOLD, the estimator configured from the
+sensor, sensor outliers, first-capture and overlap figures): each does what it says, and each can
+be switched off."""
 
 from __future__ import annotations
 
@@ -85,8 +86,10 @@ def test_pivot_can_be_switched_off(pivot_runs):
     stage = without.diagnostics["rapid_stage_code"]
     rapid = np.asarray(without.phase) == Phase.RAPID_APPROACH.value
     assert not np.any(rapid & (stage == RapidStage.PIVOT.code))
-    # Without it the boat sets off at u_max at once; with it, it is still turning in place for the first 10 s.
-    assert np.max(with_pivot.u_mps[:100]) < 0.1 < 1.0 < np.max(without.u_mps[:100])
+    # Without it the boat sets off at u_max at once; with it, it is still turning in place for the
+    # first 10 s.
+    assert np.max(with_pivot.u_mps[:100]) < 0.1
+    assert np.max(without.u_mps[:100]) > 1.0
 
 
 def _rapid(**kw) -> RapidApproach:
