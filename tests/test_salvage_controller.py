@@ -146,9 +146,12 @@ def test_bad_control_interval():
     with pytest.raises(MeasurementError, match="dt_s"):
         ctrl.update(0.0, VesselState(), 0.3, 20.0)             # same time stamp: dt = 0
     with pytest.raises(MeasurementError, match="dt_s"):
-        ctrl.update(-1.0, VesselState(), 0.3, 20.0)            # time went backwards
+        ctrl.update(5e-324, VesselState(), 0.3, 20.0)          # a hair later: below min_dt_s
+    with pytest.raises(MeasurementError, match="t_s.*backwards"):
+        ctrl.update(-1.0, VesselState(), 0.3, 20.0)            # time went backwards: re-based
+    assert finite(ctrl.update(-0.9, VesselState(), 0.3, 20.0))  # measured from the new base
     with pytest.raises(MeasurementError, match="dt_s"):
-        ctrl.update(5.0, VesselState(), 0.3, 20.0)             # a 5 s gap > max_dt_s = 1 s
+        ctrl.update(5.0, VesselState(), 0.3, 20.0)             # a 5.9 s gap > max_dt_s = 1 s
     out = ctrl.update(5.1, VesselState(), 0.3, 20.0)           # the late stamp is the new reference
     assert finite(out)
     with pytest.raises(MeasurementError, match="t_s"):

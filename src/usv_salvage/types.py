@@ -3,11 +3,25 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from usv_salvage.errors import ParameterError
+from usv_salvage.errors import StateError
+
+
+def real_value(value: Any) -> float | None:
+    """`float(value)` for a real number (int, float, numpy integer or floating, Fraction, any
+    `numbers.Real`; not bool), else None. NaN and infinities come back as floats (the caller
+    decides about them); an int too large for a float is None."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real | np.floating | np.integer):
+        return None
+    try:
+        return float(value)
+    except (OverflowError, TypeError, ValueError):
+        return None
 
 
 @dataclass(frozen=True)
@@ -22,20 +36,30 @@ class VesselState:
     r_radps: float = 0.0
 
     def __post_init__(self) -> None:
+        # StateError is both a MeasurementError (what a boat's loop catches around
+        # `SalvageController.update(t, VesselState.from_array(nav), ...)`) and a ParameterError.
         for name in ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-                raise ParameterError(name, value, "a real number", "state")
-            if not math.isfinite(float(value)):
-                raise ParameterError(name, value, "a finite number", "state")
-            object.__setattr__(self, name, float(value))
+            real = real_value(value)
+            if real is None:
+                raise StateError(name, value, "a real number")
+            if not math.isfinite(real):
+                raise StateError(name, value, "a finite number")
+            object.__setattr__(self, name, real)
 
     def as_array(self) -> np.ndarray:
         return np.array([self.x_m, self.y_m, self.psi_rad, self.u_mps, self.v_mps, self.r_radps])
 
     @classmethod
-    def from_array(cls, a: np.ndarray) -> VesselState:
-        a = np.asarray(a, dtype=float)
+    def from_array(cls, a: Any) -> VesselState:
+        """From (x, y, psi, u, v, r); anything else than six finite real numbers is a StateError."""
+        try:
+            a = np.asarray(a, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise StateError("state", a, "six real numbers (x, y, psi, u, v, r)") from None
+        if a.shape != (6,):
+            raise StateError("state", a.tolist() if a.size <= 16 else f"an array of shape {a.shape}",
+                             "six numbers (x, y, psi, u, v, r)")
         return cls(float(a[0]), float(a[1]), float(a[2]), float(a[3]), float(a[4]), float(a[5]))
 
 

@@ -142,7 +142,7 @@ def batch_loop(x0s, gains, p, currents, headings, speeds, n_steps, dt_s, n_sub, 
         failed_step[i] = fk
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@njit(parallel=True)
 def batch_loop_parallel(x0s, gains, p, currents, headings, speeds, n_steps, dt_s, n_sub, k_metrics,
                         record, rec_states, rec_cmd, rec_act, rec_ref, rec_err, final_states,
                         final_n, metrics, status, failed_step):

@@ -15,10 +15,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numba import types
 
+from usv_salvage import _jit
 from usv_salvage.controller import N_CONTROLLER_STATE, controller_step
 from usv_salvage.guidance import kernels as K
 from usv_salvage.guidance.laws import KernelGuidanceLaw, readonly_table
@@ -45,7 +45,7 @@ _LOOP_SIG = types.Tuple((_i8, _i8))(
 )
 
 
-@numba.njit(_LOOP_SIG, cache=True, nogil=True)
+@_jit.njit(_LOOP_SIG)
 def follow_path_loop(kernel, gstate, gparams, table, ctx, g, p, x0, u_d, dt, n_steps, n_sub,
                      cur_x, cur_y, pred_cur_x, pred_cur_y, log):
     """Run n_steps periods from state x0 (6), propellers at rest, controller reset.

@@ -4,13 +4,12 @@ training paths that are not the paper's). Nothing here is tuned by hand."""
 
 from __future__ import annotations
 
-import tomllib
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from usv_salvage.errors import ParameterError
+from usv_salvage.errors import ParameterError, ScenarioError, read_toml_file
 
 DEFAULTS_RESOURCE = "guidance_defaults.toml"
 _META_TABLES = ("procedure", "objective")
@@ -23,15 +22,15 @@ def defaults_path() -> Path:
 def read_defaults_file(path: str | Path) -> dict[str, Any]:
     """Parse a defaults file: one table per law name, plus [procedure] / [objective] metadata."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
+    if not path.exists():
         raise ParameterError("defaults_file", str(path), "an existing guidance defaults file "
                              "(re-create it: python -m usv_salvage.guidance.fairness)",
+                             "guidance")
+    try:
+        return read_toml_file(path)
+    except ScenarioError as exc:   # unreadable, binary, not UTF-8, not TOML
+        raise ParameterError("defaults_file", str(path), f"a readable TOML file ({exc.problem})",
                              "guidance") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError("defaults_file", str(path), f"valid TOML ({exc})", "guidance") from None
-    return data
 
 
 @lru_cache(maxsize=1)

@@ -33,10 +33,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numba import types
 
+from usv_salvage import _jit
 from usv_salvage.angles import wrap_angle
 from usv_salvage.paths.kernels import path_length, path_project
 from usv_salvage.paths.segmentation import is_curved_kernel
@@ -105,8 +105,8 @@ GUIDANCE_KERNEL_TYPE = types.FunctionType(GUIDANCE_KERNEL_SIG)
 
 # Same compilation options as usv_salvage._jit.njit, plus the explicit signature that makes the
 # kernels interchangeable first-class functions.
-guidance_kernel = numba.njit(GUIDANCE_KERNEL_SIG, cache=True, nogil=True)
-njit = numba.njit(cache=True, nogil=True)
+guidance_kernel = _jit.njit(GUIDANCE_KERNEL_SIG)
+njit = _jit.njit
 
 
 def initial_gstate() -> np.ndarray:

@@ -11,7 +11,9 @@ Modules: `keypoint` (eqs. 18-19 geometry, the speed-limiting factor; compiled ke
 `terminal` (stationary three-stage plan and moving-target speed law), `speed` (reference slew
 and thrust feed-forward), `estimator` (target position/velocity Kalman filter), `stt` (the
 phase machine), `rapid` (rapid-approach planning), `controller` (`SalvageController`),
-`params` (`SalvageParams`, `EstimatorParams`). Each module's docstring states its decisions.
+`params` (`SalvageParams`, `EstimatorParams`), `inputs` (validation of what `update` is given:
+navigation, target observation, clock; usable by any controller), `warmup` (start-up
+compilation). Each module's docstring states its decisions.
 """
 
 from usv_salvage.salvage.controller import REJECT_CODES, SalvageController

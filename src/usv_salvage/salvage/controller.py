@@ -15,18 +15,25 @@ Conventions and decisions (tested in tests/test_salvage_controller.py):
   "body" = relative to the bow, counter-clockwise (positive to port, the body frame of this
   package, x forward / y to port); "body_cw" = relative to the bow, clockwise (positive to
   starboard, the usual camera/lidar convention in NED). Range is from the body origin.
-- A target observation that cannot be a measurement (NaN or infinite bearing or range, range
-  < 0 or > `max_range_m`, a bearing without a range) is *rejected*: treated exactly as a
+- Inputs are checked by `salvage.inputs` before anything changes (the rules, the plausibility
+  bounds derived from the vessel and the clock are documented there and in the README, "Inputs
+  and limits"). A target observation that cannot be a measurement (not a finite real number,
+  range < 0 or > `max_range_m`, a bearing without a range) is *rejected*: treated exactly as a
   missing observation, reported in the diagnostics (`obs_rejected` = 1, `reject_code`, see
   `REJECT_CODES`) and in `last_rejection` (a `MeasurementError` saying field, value and what was
   expected). It is never raised: perception glitches are routine, and the lost-target timeout
   handles a persistent failure safely. An observation the estimator's gate rejects as an
   outlier is reported the same way (code 5).
-- Invalid own navigation (non-finite x, y, psi, u, v or r) or an invalid control interval
-  (dt <= 0, non-finite, > `max_dt_s`) raises `MeasurementError`: without its own state the
-  controller cannot compute anything meaningful. The call changes nothing (except that a later
-  time stamp becomes the reference for the next dt, so one late call does not lock it out);
-  the caller should command zero propeller speed (`SalvageController.STOP`).
+- Own navigation that cannot be used (not a finite real number, outside the vessel's
+  plausibility bounds) or an unusable time stamp / control interval raises `MeasurementError`,
+  the only exception `update` raises for bad data: without its own state the controller cannot
+  compute anything meaningful. The call changes nothing the next call depends on (the clock
+  re-bases after a stall or a backwards jump, so nothing locks the controller out); the caller
+  commands zero propeller speed (`SalvageController.STOP`). Any other exception would be a bug:
+  the controller resets itself before it propagates, so the next call starts afresh.
+- Start-up: the construction compiles (or loads from Numba's cache) every kernel `update` can
+  reach, by running throwaway copies through short synthetic missions (`warm_up`, once per
+  process and guidance law), so no control period pays compilation.
 - A missing observation keeps the last estimate, propagated with the estimated velocity, for
   `lost_timeout_s`; then the phase is TARGET_LOST and the propeller commands are zero until the
   target is seen again (the estimator then restarts from that observation, and the phase is
@@ -60,12 +67,21 @@ from typing import Any
 
 from usv_salvage.angles import wrap_angle
 from usv_salvage.controller import HeadingSpeedController
-from usv_salvage.errors import MeasurementError, ParameterError
+from usv_salvage.errors import MeasurementError
 from usv_salvage.model import actuate_propeller
 from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams
 from usv_salvage.salvage import keypoint as kp
 from usv_salvage.salvage.estimator import TargetEstimator
-from usv_salvage.salvage.params import BEARING_FRAMES, SalvageParams, max_thrust_accel_mps2
+from usv_salvage.salvage.inputs import (
+    REJECT_CODES,
+    ControlClock,
+    InputLimits,
+    ObservationCheck,
+    check_bearing_frame,
+    check_navigation,
+    check_observation,
+)
+from usv_salvage.salvage.params import SalvageParams, check_against_vessel, max_thrust_accel_mps2
 from usv_salvage.salvage.rapid import RapidApproach
 from usv_salvage.salvage.speed import (
     SpeedSlew,
@@ -78,15 +94,7 @@ from usv_salvage.salvage.terminal import Stage, TerminalGuidance
 from usv_salvage.sim.simulator import Observation
 from usv_salvage.types import ControlOutput, PropellerCommand, VesselState
 
-REJECT_CODES = {
-    0: "accepted (or no observation)",
-    1: "bearing and range must come together",
-    2: "bearing not finite",
-    3: "range not finite",
-    4: "range out of [0, max_range_m]",
-    5: "outlier (estimator gate)",
-}
-_NAV_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
+__all__ = ["REJECT_CODES", "SalvageController"]
 
 
 class SalvageController:
@@ -96,17 +104,17 @@ class SalvageController:
 
     def __init__(self, vessel: VesselParams, params: SalvageParams | None = None,
                  gains: ControllerGains = TABLE1_GAINS, guidance_law: str = "plos",
-                 guidance_overrides: Mapping[str, Any] | None = None) -> None:
+                 guidance_overrides: Mapping[str, Any] | None = None, *, warm_up: bool = True
+                 ) -> None:
         self.vessel = vessel
         self.params = params if params is not None else SalvageParams()
         self.gains = gains
         pr = self.params
-        if pr.aux_radius_m <= 0.5 * vessel.beam_m:
-            raise ParameterError("workspace_radius_m", pr.workspace_radius_m,
-                                 f"an auxiliary circle R_s = {pr.aux_radius_m:.3f} m wider than half "
-                                 f"the beam ({0.5 * vessel.beam_m:.3f} m): the key point would be "
-                                 "inside the hull",
-                                 "salvage")
+        check_against_vessel(pr, vessel)
+        self.guidance_law = guidance_law
+        self.guidance_overrides = dict(guidance_overrides or {})
+        self.limits = InputLimits.for_controller(vessel, pr)
+        self.clock = ControlClock.for_params(pr)
         self._p = vessel.as_array()
         self.controller = HeadingSpeedController(vessel, gains)
         self.estimator = TargetEstimator(pr.estimator)
@@ -121,6 +129,17 @@ class SalvageController:
         accel = pr.speed_slew_fraction * max_thrust_accel_mps2(vessel)
         self.slew = SpeedSlew(accel, accel)
         self.reset()
+        if warm_up:
+            self.warm_up()
+
+    def warm_up(self) -> float:
+        """Compile (or load from the cache) every kernel `update` can reach, by running throwaway
+        copies of this controller through short synthetic missions; once per process and
+        guidance law (later calls return at once). Leaves this controller untouched. Returns the
+        seconds it took (0.0 if already done). Called by the construction unless warm_up=False."""
+        from usv_salvage.salvage.warmup import warm_up_controller
+
+        return warm_up_controller(self)
 
     # --- state ---------------------------------------------------------------------------------
 
@@ -133,7 +152,7 @@ class SalvageController:
         if self.rapid is not None:
             self.rapid.reset()
         self.slew.reset()
-        self._t_prev: float | None = None
+        self.clock.reset()
         self._time_since_seen_s = math.inf
         self._n_left = 0.0
         self._n_right = 0.0
@@ -167,72 +186,40 @@ class SalvageController:
         """One control period for a real boat.
 
         nav: anything with x_m, y_m, psi_rad, u_mps, v_mps, r_radps (VesselState, a dataclass, a
-        namedtuple). bearing/range: the target as perception sees it, or None. dt_s defaults to
-        the time since the previous call (`nominal_dt_s` on the first call).
+        namedtuple); numbers may be any real type (float32 included). bearing/range: the target
+        as perception sees it, or None. dt_s defaults to the time since the previous call
+        (`nominal_dt_s` on the first call). Raises MeasurementError (and only that) for bad own
+        navigation or time; see the module docstring.
         """
-        if not _finite(t_s):
-            raise MeasurementError("t_s", t_s, "a finite time stamp")
-        frame = self.params.bearing_frame if bearing_frame is None else bearing_frame
-        if frame not in BEARING_FRAMES:
-            raise MeasurementError("bearing_frame", frame, f"one of {list(BEARING_FRAMES)}")
-        if dt_s is None:
-            dt_s = self.params.nominal_dt_s if self._t_prev is None else float(t_s) - self._t_prev
-        return self._step(float(t_s), nav, bearing_rad, range_m, dt_s, frame)
+        frame = (self.params.bearing_frame if bearing_frame is None
+                 else check_bearing_frame(bearing_frame))
+        return self._step(t_s, nav, bearing_rad, range_m, dt_s, frame)
 
     # --- the control period --------------------------------------------------------------------
 
-    def _check_inputs(self, t_s: float, nav: Any, dt_s: Any) -> VesselState:
-        values = {}
-        for name in _NAV_FIELDS:
-            value = getattr(nav, name, None)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                raise MeasurementError(f"nav.{name}", value, "a finite number")
-            values[name] = float(value)
-        if not (isinstance(dt_s, int | float) and math.isfinite(dt_s)
-                and 0.0 < dt_s <= self.params.max_dt_s):
-            if self._t_prev is None or t_s > self._t_prev:
-                self._t_prev = t_s
-            raise MeasurementError("dt_s", dt_s, f"a control interval in (0, {self.params.max_dt_s}] s")
-        return nav if isinstance(nav, VesselState) else VesselState(**values)
-
-    def _target_observation(self, nav: VesselState, bearing: Any, rng: Any, frame: str
-                            ) -> tuple[float, float] | None:
-        """The validated global (bearing, range), or None (missing or rejected)."""
-        self._reject_code = 0
-        self.last_rejection = None
-        if bearing is None and rng is None:
-            return None
-        err: MeasurementError | None = None
-        if bearing is None or rng is None:
-            self._reject_code = 1
-            err = MeasurementError("target_range_m" if rng is None else "target_bearing_rad", None,
-                                   "bearing and range together (or both None)")
-        elif not _finite(bearing):
-            self._reject_code = 2
-            err = MeasurementError("target_bearing_rad", bearing, "a finite angle in rad")
-        elif not _finite(rng):
-            self._reject_code = 3
-            err = MeasurementError("target_range_m", rng, "a finite range in m")
-        elif not 0.0 <= float(rng) <= self.params.max_range_m:
-            self._reject_code = 4
-            err = MeasurementError("target_range_m", rng, f"a range in [0, {self.params.max_range_m}] m")
-        if err is not None:
-            self.last_rejection = err
-            return None
-        b = float(bearing)
-        if frame == "body":
-            b = nav.psi_rad + b
-        elif frame == "body_cw":
-            b = nav.psi_rad - b
-        return wrap_angle(b), float(rng)
-
-    def _step(self, t_s: float, nav_in: Any, bearing: Any, rng: Any, dt_s: Any, frame: str
+    def _step(self, t_s: Any, nav_in: Any, bearing: Any, rng: Any, dt_s: Any, frame: str
               ) -> ControlOutput:
-        nav = self._check_inputs(t_s, nav_in, dt_s)
-        dt_s = float(dt_s)
-        self._t_prev = t_s
+        """Validate everything first (salvage.inputs: raises MeasurementError, changes nothing
+        but the documented clock re-base), then compute the period, then commit the clock."""
+        tick = self.clock.tick(t_s, dt_s)
+        nav = check_navigation(nav_in, self.limits)
+        obs = check_observation(bearing, rng, self.limits, frame, nav.psi_rad)
+        try:
+            out = self._period(tick.t_s, tick.dt_s, nav, obs)
+        except Exception:
+            # Not an input error (those are caught above): a bug. Do not leave a half-updated
+            # controller behind; the next call starts afresh (WAITING, estimator empty).
+            self.reset()
+            raise
+        self.clock.commit(tick)
+        return out
+
+    def _period(self, t_s: float, dt_s: float, nav: VesselState, obs: ObservationCheck
+                ) -> ControlOutput:
+        self._reject_code = obs.code
+        self.last_rejection = obs.error
+        meas = (obs.bearing_rad, obs.range_m) if obs.valid else None
         pr = self.params
-        meas = self._target_observation(nav, bearing, rng, frame)
 
         est = self.estimator
         est.predict(dt_s)
@@ -285,7 +272,7 @@ class SalvageController:
             obs = Observation(t_s, nav, *(meas if meas is not None else (None, None)))
             rc = self.rapid.step(obs, t_s, nav, target_xy, target_v, water_v,  # type: ignore[union-attr]
                                  self._n_left, self._n_right, dt_s)
-            diag.update(rc.diagnostics)
+            diag.update(_guidance_diagnostics(rc.diagnostics))
             if rc.output is None:
                 # PIVOT: turn in place with the shaped PID of the slow phases.
                 cmd, u_d, diag_track = self._track(nav, rc.psi_d_rad, rc.u_d_mps,
@@ -329,7 +316,7 @@ class SalvageController:
             "target_outrunning": 1.0 if (has_estimate and cap > 0.0 and est.speed_mps > cap) else 0.0,
         })
         out = ControlOutput(cmd, float(psi_d), float(u_d), phase.value, diag)
-        _check_finite_output(out)
+        _check_finite_output(out, self.vessel.n_max_rps)
         self.last_output = out
         return out
 
@@ -421,11 +408,22 @@ class SalvageController:
         return PropellerCommand(n_l, n_r, sat), u_ref, diag
 
 
-def _finite(value: Any) -> bool:
-    return (not isinstance(value, bool)) and isinstance(value, int | float) and math.isfinite(value)
+def _guidance_diagnostics(diag: Mapping[str, float]) -> dict[str, float]:
+    """The path follower's diagnostics, passed through. PLOS reports a prediction that left the
+    finite numbers as an infinite `predicted_cost` (by design: it then keeps a bounded drift
+    angle, the command stays finite); such values are left out and counted in
+    `guidance_nonfinite`, so that every value `update` returns is finite."""
+    out = {k: v for k, v in diag.items() if math.isfinite(v)}
+    out["guidance_nonfinite"] = float(len(diag) - len(out))
+    return out
 
 
-def _check_finite_output(out: ControlOutput) -> None:
+def _check_finite_output(out: ControlOutput, n_max_rps: float) -> None:
+    n_l, n_r = out.propellers.n_left_rps, out.propellers.n_right_rps
+    if not (abs(n_l) <= n_max_rps * (1.0 + 1e-12) and abs(n_r) <= n_max_rps * (1.0 + 1e-12)):
+        if math.isfinite(n_l) and math.isfinite(n_r):
+            raise RuntimeError(f"SalvageController produced a propeller command beyond n_max = "
+                               f"{n_max_rps}: {out.propellers}")
     values = [out.propellers.n_left_rps, out.propellers.n_right_rps, out.psi_d_rad, out.u_d_mps]
     values += list(out.diagnostics.values())
     if not all(math.isfinite(v) for v in values):

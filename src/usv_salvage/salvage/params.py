@@ -16,6 +16,7 @@ from usv_salvage.params import VesselParams, _Validated, check_nonnegative, chec
 WATER_VELOCITY_MODELS = ("target_drift", "none")
 BEARING_FRAMES = ("global", "body", "body_cw")
 DISTANCE_ERRORS = ("projected", "paper")
+WORKSPACE_RADIUS_MAX_LENGTHS = 2.0
 
 
 def _pos(default: float) -> Any:
@@ -192,7 +193,11 @@ class SalvageParams(_Validated):
     release_confirm_s: float = _nonneg(2.0)
     # --- measurements, loss of the target --------------------------------------------------
     lost_timeout_s: float = _nonneg(10.0)
-    max_dt_s: float = _pos(1.0)
+    # The control interval accepted by `update` (see salvage/inputs.py): [min_dt_s, max_dt_s].
+    # 1 ms: a loop faster than 1 kHz is not a boat's; a smaller step (5e-324 s from two nearly
+    # equal time stamps) is a repeated stamp, and dividing by it gives infinities.
+    min_dt_s: float = field(default=1e-3, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 1.0)})
+    max_dt_s: float = field(default=1.0, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 10.0)})
     max_range_m: float = _pos(10000.0)
     bearing_frame: str = _choice("global", BEARING_FRAMES)
     nominal_dt_s: float = _pos(0.1)
@@ -215,6 +220,9 @@ class SalvageParams(_Validated):
         if self.nominal_dt_s > self.max_dt_s:
             raise ParameterError("nominal_dt_s", self.nominal_dt_s, f"<= max_dt_s = {self.max_dt_s}",
                                  self._where)
+        if not self.min_dt_s <= self.nominal_dt_s:
+            raise ParameterError("min_dt_s", self.min_dt_s, f"<= nominal_dt_s = {self.nominal_dt_s}",
+                                 self._where)
 
     @property
     def aux_radius_m(self) -> float:
@@ -235,6 +243,25 @@ class SalvageParams(_Validated):
         return self.brake_clearance_lengths * vessel.length_m
 
 
+def check_against_vessel(params: SalvageParams, vessel: VesselParams) -> None:
+    """The bounds of `SalvageParams` that depend on the hull (ParameterError naming the field):
+    the auxiliary circle must reach past the hull side (R_s > b / 2: the key point would be inside
+    the hull), and the workspace of an arm on the starboard side cannot reach farther than
+    `WORKSPACE_RADIUS_MAX_LENGTHS` (2) hull lengths (a 1e9 m "workspace" makes any distance a
+    capture)."""
+    where = SalvageParams._where
+    if params.aux_radius_m <= 0.5 * vessel.beam_m:
+        raise ParameterError("workspace_radius_m", params.workspace_radius_m,
+                             f"an auxiliary circle R_s = {params.aux_radius_m:.3f} m wider than half "
+                             f"the beam ({0.5 * vessel.beam_m:.3f} m): the key point would be "
+                             "inside the hull", where)
+    limit = WORKSPACE_RADIUS_MAX_LENGTHS * vessel.length_m
+    if params.workspace_radius_m > limit:
+        raise ParameterError("workspace_radius_m", params.workspace_radius_m,
+                             f"<= {limit:g} m ({WORKSPACE_RADIUS_MAX_LENGTHS:g} x the hull length "
+                             f"{vessel.length_m:g} m: an arm on the starboard side)", where)
+
+
 def max_thrust_accel_mps2(vessel: VesselParams) -> float:
     """Acceleration of the vessel from both propellers at n_max, drag ignored."""
     thrust = (1.0 - vessel.thrust_deduction) * 2.0 * vessel.thrust_coeff_ns2 * vessel.n_max_rps**2
@@ -251,8 +278,10 @@ __all__ = [
     "BEARING_FRAMES",
     "DISTANCE_ERRORS",
     "WATER_VELOCITY_MODELS",
+    "WORKSPACE_RADIUS_MAX_LENGTHS",
     "EstimatorParams",
     "SalvageParams",
+    "check_against_vessel",
     "check_salvage_params",
     "max_thrust_accel_mps2",
 ]

@@ -1,0 +1,115 @@
+"""Plausibility bounds: how large an input may be before it stops meaning anything physical.
+
+A finite number can still be nonsense (a heading of 1e300 rad, a surge speed of 1e6 m/s, a
+current of 100 m/s): it passes a NaN check and then breaks the arithmetic far from where it came
+in. Every input is therefore checked against a bound, and the bounds that depend on the boat are
+derived from the boat (its top speed, its turn rate), never a constant measured on one hull.
+The bounds are listed in the README ("Inputs and limits"); the table there is generated from
+`describe_limits`.
+
+Fixed bounds (not the boat's): positions |x|, |y| <= 1e7 m (a local tangent-plane frame; 1e7 m
+keeps the float resolution below 2 nm), angles |a| <= 1e4 rad (an unwrapped heading may grow past
+2 pi; 1e4 rad keeps the resolution below 2e-12 rad), time stamps |t| <= 1e10 s (Unix time fits;
+the resolution stays below 2 us), a control period in [1 ms, 1 s].
+
+The boat's bounds (`StateLimits.for_vessel`): speeds over ground |u|, |v|, |(u, v)| <= 2 U
+(U = the top speed through the water at full thrust: the boat at full speed plus a current as
+fast, the largest current a scenario accepts); yaw rate |r| <= 2 R (R = the steady turn rate in
+place at full differential thrust); each capped at an absolute ceiling (100 m/s, 20 rad/s) for a
+vessel whose model has no damping and so no finite top speed or turn rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from usv_salvage.params import VesselParams
+
+POSITION_LIMIT_M = 1e7
+ANGLE_LIMIT_RAD = 1e4
+TIME_LIMIT_S = 1e10
+MIN_CONTROL_PERIOD_S = 1e-3
+MAX_CONTROL_PERIOD_S = 1.0
+SPEED_MARGIN = 2.0          # over-ground speeds: top speed through the water + a current as fast
+YAW_RATE_MARGIN = 2.0       # twice the steady turn rate in place
+SPEED_CEILING_MPS = 100.0
+YAW_RATE_CEILING_RADPS = 20.0
+
+
+def top_speed_mps(vessel: VesselParams) -> float:
+    """Steady surge speed through the water at full thrust (inf for an undamped model).
+
+    For now from `VesselParams.steady_speed_mps(n_max)`; to be replaced by the model-agnostic
+    top speed of `usv_salvage.vessels.capabilities` when that lands."""
+    if vessel.x_u_kgps <= 0.0:
+        return math.inf
+    return float(vessel.steady_speed_mps(vessel.n_max_rps))
+
+
+def turn_rate_in_place_radps(vessel: VesselParams) -> float:
+    """Steady yaw rate at zero speed with the propellers at +-n_max (yaw moment over yaw damping,
+    eq. 7 at u = v = 0); inf for an undamped model."""
+    if vessel.n_r_kgm2ps <= 0.0:
+        return math.inf
+    moment = ((1.0 + vessel.yaw_moment_coeff) * vessel.prop_half_spacing_m
+              * 2.0 * vessel.thrust_coeff_ns2 * vessel.n_max_rps**2)
+    return moment / vessel.n_r_kgm2ps
+
+
+def hull_radius_m(vessel: VesselParams) -> float:
+    """Half the diagonal of the L x b hull rectangle: a target farther than this from the body
+    origin is outside the hull whatever the heading."""
+    return 0.5 * math.hypot(vessel.length_m, vessel.beam_m)
+
+
+@dataclass(frozen=True)
+class StateLimits:
+    """Bounds on a vessel state (own navigation, a scenario's initial state)."""
+
+    position_m: float
+    angle_rad: float
+    speed_mps: float
+    yaw_rate_radps: float
+
+    @classmethod
+    def for_vessel(cls, vessel: VesselParams) -> StateLimits:
+        return cls(position_m=POSITION_LIMIT_M, angle_rad=ANGLE_LIMIT_RAD,
+                   speed_mps=min(SPEED_MARGIN * top_speed_mps(vessel), SPEED_CEILING_MPS),
+                   yaw_rate_radps=min(YAW_RATE_MARGIN * turn_rate_in_place_radps(vessel),
+                                      YAW_RATE_CEILING_RADPS))
+
+    def bound(self, name: str) -> tuple[float, str]:
+        """(limit on |value|, what it is) of a state field."""
+        if name in ("x_m", "y_m"):
+            return self.position_m, "m (a local frame)"
+        if name == "psi_rad":
+            return self.angle_rad, "rad"
+        if name in ("u_mps", "v_mps"):
+            return self.speed_mps, "m/s (2 x the vessel's top speed)"
+        if name == "r_radps":
+            return self.yaw_rate_radps, "rad/s (2 x the vessel's turn rate in place)"
+        raise KeyError(name)
+
+    def violation(self, name: str, value: float) -> str | None:
+        """None if |value| is within the field's bound, else what was expected."""
+        limit, what = self.bound(name)
+        if abs(value) <= limit:
+            return None
+        return f"|{name}| <= {limit:.6g} {what}"
+
+    def speed_violation(self, u_mps: float, v_mps: float) -> str | None:
+        if math.hypot(u_mps, v_mps) <= self.speed_mps:
+            return None
+        return f"a speed |(u, v)| <= {self.speed_mps:.6g} m/s (2 x the vessel's top speed)"
+
+
+def describe_limits(vessel: VesselParams) -> dict[str, Any]:
+    """The bounds for one vessel, for the README table and for error messages."""
+    lim = StateLimits.for_vessel(vessel)
+    return {"vessel": vessel.name, "top_speed_mps": top_speed_mps(vessel),
+            "turn_rate_in_place_radps": turn_rate_in_place_radps(vessel),
+            "position_m": lim.position_m, "angle_rad": lim.angle_rad, "speed_mps": lim.speed_mps,
+            "yaw_rate_radps": lim.yaw_rate_radps, "hull_radius_m": hull_radius_m(vessel),
+            "workspace_radius_max_m": 2.0 * vessel.length_m}

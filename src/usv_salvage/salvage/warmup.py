@@ -1,0 +1,96 @@
+"""Start-up of `SalvageController`: compile every kernel `update` can reach before the first
+control period.
+
+Numba compiles a kernel on its first call (or loads it from the on-disk cache, a few ms each).
+Left to the control loop, the first rapid-approach periods compiled the path, guidance and PLOS
+prediction kernels inside `update` (measured with an empty cache: one call took 340 ms, three
+missed 10 Hz deadlines). So the construction runs throwaway copies of the controller (same
+vessel, gains, guidance law and parameters) in closed loop with the package's vessel model
+through two short synthetic missions that pass every phase and stage:
+  A. a drifting target 1.5 x the rapid-resume distance away, abeam, in a current: pivot, rapid
+     approach along a Dubins path, braking, terminal tracking (stationary logic), holding; with
+     missing, rejected and body-frame observations on the way;
+  B. terminal tracking only, water model "none", a target moving at 0.5 m/s: the moving logic.
+The kernels' types do not depend on the parameter values (every input is a float64 after
+validation), so once per process and (vessel type, guidance law) is enough; later controllers
+skip it. `tests/test_startup.py` checks that no kernel compiles inside `update` after this,
+over missions and fuzzed inputs it did not see.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+_DONE: set[tuple[str, str]] = set()
+
+
+def warm_up_key(ctrl: Any) -> tuple[str, str]:
+    return (type(ctrl.vessel).__name__, str(ctrl.guidance_law))
+
+
+def warm_up_controller(ctrl: Any) -> float:
+    """Run the synthetic missions once for this controller's kind; seconds spent (0.0 if done)."""
+    key = warm_up_key(ctrl)
+    if key in _DONE:
+        return 0.0
+    t0 = time.perf_counter()
+    vessel = ctrl.vessel
+    base = ctrl.params
+    far = 1.5 * base.rapid_resume_m(vessel)
+    missions = (
+        (replace(base, rapid_approach_enabled=True), (0.0, far), (0.0, -0.3), (0.0, -0.3), 2500),
+        (replace(base, rapid_approach_enabled=False, water_velocity_model="none"),
+         (15.0, 15.0), (0.5, 0.0), (0.0, 0.0), 600),
+    )
+    for params, start, target_v, current, steps in missions:
+        try:
+            _fly(ctrl, params, start, target_v, current, steps)
+        except Exception:  # noqa: BLE001 - best effort: a warm-up must never break construction
+            continue
+    _DONE.add(key)
+    return time.perf_counter() - t0
+
+
+def _fly(ctrl: Any, params: Any, target_xy: tuple[float, float], target_v: tuple[float, float],
+         current: tuple[float, float], steps: int) -> None:
+    from usv_salvage.model import actuate_propeller, advance_state
+    from usv_salvage.salvage.controller import SalvageController
+    from usv_salvage.types import VesselState
+
+    replica = SalvageController(ctrl.vessel, params, ctrl.gains, ctrl.guidance_law,
+                                ctrl.guidance_overrides, warm_up=False)
+    p = ctrl.vessel.as_array()
+    dt = params.nominal_dt_s
+    n_sub = max(1, int(math.ceil(dt / 0.02 - 1e-9)))
+    state = np.zeros(6)
+    n_l = n_r = 0.0
+    holding = 0
+    for k in range(steps):
+        t = k * dt
+        xt, yt = target_xy[0] + target_v[0] * t, target_xy[1] + target_v[1] * t
+        bearing = math.atan2(yt - state[1], xt - state[0])
+        rng = math.hypot(xt - state[0], yt - state[1])
+        nav = VesselState.from_array(state)
+        if k % 11 == 5:
+            out = replica.update(t, nav)                                   # not seen
+        elif k % 13 == 7:
+            out = replica.update(t, nav, float("nan"), rng)                # rejected
+        elif k % 17 == 3:
+            out = replica.update(t, nav, bearing - nav.psi_rad, rng, bearing_frame="body")
+        elif k % 19 == 9:
+            out = replica.update(t, nav, np.float32(bearing), np.float32(rng), dt_s=dt)
+        else:
+            out = replica.update(t, nav, bearing, rng)
+        n_l = actuate_propeller(out.propellers.n_left_rps, n_l, p, dt)
+        n_r = actuate_propeller(out.propellers.n_right_rps, n_r, p, dt)
+        advance_state(state, n_l, n_r, p, current[0], current[1], dt, n_sub, state)
+        if not np.all(np.isfinite(state)):
+            return
+        holding = holding + 1 if out.phase == "holding" else 0
+        if holding > 100:
+            return
