@@ -215,7 +215,7 @@ def test_replaying_one_run_gives_the_same_row(tmp_path):
 CONTROLLER_RANGES = Ranges(
     inputs={"current_speed_mps": (0.0, 0.3), "current_direction_rad": (-math.pi, math.pi),
             "initial_heading_rad": (-math.pi, math.pi), "speed_command_mps": (0.5, 2.0)},
-    scenario="controller-1ms", duration_s=20.0, source="test-controller-ranges")
+    scenario="controller-1ms", duration_s=110.0, source="test-controller-ranges")
 
 
 def test_local_pool_and_dask_localcluster_give_identical_runs(tmp_path):
@@ -232,7 +232,7 @@ def test_local_pool_and_dask_localcluster_give_identical_runs(tmp_path):
 
 
 def test_controller_run_applies_the_sample():
-    fn = ControllerRun("controller-1ms", duration_s=5.0)
+    fn = ControllerRun("controller-1ms", duration_s=105.0)   # past its metrics_after_s = 100 s
     sc = fn.variant({"current_speed_mps": 0.2, "current_direction_rad": 1.0,
                      "initial_heading_rad": 0.5, "speed_command_mps": 1.5})
     assert sc.current_speed_mps == 0.2 and sc.current_direction_rad == 1.0
@@ -246,7 +246,7 @@ def test_cli_montecarlo_json_and_replay(tmp_path, capsys):
     from usv_salvage.cli import main
 
     ranges = tmp_path / "r.toml"
-    ranges.write_text('[campaign]\nscenario = "controller-1ms"\nduration_s = 10.0\n'
+    ranges.write_text('[campaign]\nscenario = "controller-1ms"\nduration_s = 105.0\n'
                       "[inputs]\ncurrent_speed_mps = [0.0, 0.2]\ninitial_heading_rad = [-1.0, 1.0]\n")
     out = tmp_path / "mc"
     assert main(["montecarlo", "--runs", "4", "--seed", "2", "--ranges", str(ranges), "--out",

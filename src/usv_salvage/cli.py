@@ -56,13 +56,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Exit codes: 0 done, 1 done but something did not hold (a failed experiment, a replay
+    that differs, runs lost to a dead worker), 2 a bad input (file, field, option; one line on
+    stderr naming it), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except UsvSalvageError as exc:
-        sys.stderr.write(f"usv-salvage: error: {exc}\n")
+        code = int(getattr(exc, "exit_code", 2))
+        sys.stderr.write(f"usv-salvage: {'error: ' if code == 2 else ''}{exc}\n")
+        return code
+    except OSError as exc:  # an output folder that cannot be written, a full disk
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        sys.stderr.write(f"usv-salvage: error: {where}{exc.strerror or exc}\n")
         return 2
+    except KeyboardInterrupt as exc:
+        # A campaign says how many runs it saved (campaign.engine.CampaignInterrupted).
+        sys.stderr.write(f"\rusv-salvage: {exc or 'interrupted'}\n")
+        return int(getattr(exc, "exit_code", 130))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -144,9 +144,11 @@ def read_text_file(path: Any, source: str | None = None) -> str:
     if len(data) > MAX_TEXT_FILE_BYTES:
         raise ScenarioError(source, "<file>", f"larger than {MAX_TEXT_FILE_BYTES // (1024 * 1024)} MB: "
                             "not a scenario, gains or ranges file")
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ScenarioError(source, "<file>", "UTF-16 text: save the file as UTF-8")
     if b"\x00" in data:
-        raise ScenarioError(source, "<file>", "a binary file (it contains NUL bytes; UTF-16 "
-                            "text is binary here): expected UTF-8 text")
+        raise ScenarioError(source, "<file>", "a binary file (it contains NUL bytes): expected "
+                            "UTF-8 text")
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

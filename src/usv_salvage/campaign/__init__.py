@@ -3,6 +3,8 @@ replayable run by run (see engine.py for the determinism and persistence rules).
 
 from usv_salvage.campaign.engine import (
     CampaignError,
+    CampaignIncomplete,
+    CampaignInterrupted,
     CampaignResult,
     consolidate,
     execute_run,
@@ -20,6 +22,8 @@ from usv_salvage.campaign.summary import summarize, wilson_interval
 
 __all__ = [
     "CampaignError",
+    "CampaignIncomplete",
+    "CampaignInterrupted",
     "CampaignResult",
     "ControllerRun",
     "MissionRun",

@@ -17,19 +17,27 @@ by run index) and DIR/summary.json.
 
 A run whose run function raises is recorded with status "failed", its error type and message,
 and the campaign goes on.
+
+Processes (campaign/pool.py for the local pool). A worker that dies (SIGKILL, a crash) costs only
+the run it was doing: that run is not written (`CampaignIncomplete` at the end names it; running
+the same command again runs it), the rest complete. Ctrl-C or SIGTERM stops the workers, writes
+the finished runs and raises `CampaignInterrupted` ("N runs saved; run the same command to
+resume"; the CLI exits 130 / 143 with that one line). Workers exit by themselves when the parent
+dies. Finished rows are written in parts of `chunk_size` rows as they arrive.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import math
-import multiprocessing
 import os
+import signal
+import threading
 import time
 import uuid
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,6 +56,61 @@ _MAX_ERROR_CHARS = 500
 
 class CampaignError(UsvSalvageError):
     """A campaign cannot start or finish as asked (mismatched resume, lost runs, bad options)."""
+
+
+class CampaignIncomplete(CampaignError):
+    """Every run was done except those whose worker died (a crash, SIGKILL, the OOM killer):
+    the others are saved and consolidated (`result`); running the same command again runs the
+    lost ones. The CLI exits with code 1."""
+
+    exit_code = 1
+
+    def __init__(self, result: CampaignResult, lost: list[tuple[int, str]]) -> None:
+        self.result = result
+        self.lost = sorted(lost)
+        first, reason = self.lost[0]
+        more = f" and {len(lost) - 1} more" if len(lost) > 1 else ""
+        saved = int(result.summary["runs"])
+        Exception.__init__(self, f"{len(lost)} runs lost to workers that died (run {first}: {reason}{more}); "
+                           f"{saved} runs saved; run the same command to run the lost ones")
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during a campaign: the workers are stopped, the finished runs saved.
+    A KeyboardInterrupt, so that code catching Exception does not swallow it; the CLI prints its
+    one-line message and exits with 130 (SIGINT) or 143 (SIGTERM)."""
+
+    def __init__(self, saved: int, signal_name: str = "SIGINT", out_dir: Any = None) -> None:
+        self.saved = int(saved)
+        self.signal_name = signal_name
+        self.out_dir = out_dir
+        self.exit_code = 143 if signal_name == "SIGTERM" else 130
+        super().__init__(f"{self.saved} runs saved; run the same command to resume")
+
+    def __reduce__(self):
+        return (type(self), (self.saved, self.signal_name, self.out_dir))
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that the campaign ends as on Ctrl-C."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While a campaign runs in the main thread, SIGTERM raises _Terminated (the workers are
+    stopped and the finished runs saved); the previous handler is restored afterwards."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):  # noqa: ARG001
+        raise _Terminated
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -211,26 +274,16 @@ def _chunks(indices: list[int], size: int) -> list[list[int]]:
 
 
 def _submit_local(chunks, workers, seed, ranges, run_fn):
-    """Yield (chunk, rows or exception) as chunks finish on a local process pool."""
-    if workers == 0:  # in this process: for debugging, and for a run function that is not picklable
+    """Yield ("row", row) / ("lost", (index, reason)) events: in this process (workers = 0: for
+    debugging, and for a run function that is not picklable) or on `pool.run_pool`."""
+    if workers == 0:
         for chunk in chunks:
-            yield chunk, run_chunk(seed, chunk, ranges, run_fn)
+            for index in chunk:
+                yield "row", execute_run(seed, int(index), ranges, run_fn)
         return
-    # spawn: workers start clean (no inherited threads or Numba state), the same on every OS.
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-    try:
-        futures = {pool.submit(run_chunk, seed, chunk, ranges, run_fn): chunk for chunk in chunks}
-        for fut in as_completed(futures):
-            try:
-                yield futures[fut], fut.result()
-            except Exception as exc:  # noqa: BLE001 - a lost chunk, not a failed run
-                yield futures[fut], exc
-    except BaseException:
-        # Interrupted (Ctrl-C, or the consumer stopped): drop the queued chunks, do not wait.
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+    from usv_salvage.campaign.pool import run_pool
+
+    yield from run_pool(chunks, workers, seed, ranges, run_fn)
 
 
 def _submit_dask(chunks, workers, scheduler, seed, ranges, run_fn):
@@ -254,9 +307,13 @@ def _submit_dask(chunks, workers, scheduler, seed, ranges, run_fn):
             for fut in dask_as_completed([f for f, _ in futures.values()]):
                 chunk = futures[fut.key][1]
                 try:
-                    yield chunk, fut.result()
-                except Exception as exc:  # noqa: BLE001
-                    yield chunk, exc
+                    rows = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a lost chunk, not a failed run
+                    for index in chunk:
+                        yield "lost", (int(index), f"{type(exc).__name__}: {exc}")
+                    continue
+                for row in rows:
+                    yield "row", row
         except BaseException:
             client.cancel([f for f, _ in futures.values()])
             raise
@@ -342,27 +399,48 @@ def run_campaign(
     n_done = resumed
     n_success = sum(1 for i, r in done.items() if i < n_runs and _is_success(r, success_key))
     executed: list[int] = []
-    lost: list[tuple[list[int], BaseException]] = []
+    lost: list[tuple[int, str]] = []
+    buffer: list[dict[str, Any]] = []
+
+    def flush() -> None:
+        if buffer:
+            _write_part(out_dir, buffer)
+            executed.extend(r["run_index"] for r in buffer)
+            buffer.clear()
+
     if chunks:
         source = (_submit_dask(chunks, workers, scheduler, seed, ranges, run_fn)
                   if scheduler is not None else _submit_local(chunks, workers, seed, ranges, run_fn))
-        with progress_bar(int(n_runs), "montecarlo", disable=not progress) as bar:
-            bar.update(resumed)
-            for chunk, rows in source:
-                if isinstance(rows, BaseException):
-                    lost.append((chunk, rows))
-                    continue
-                _write_part(out_dir, rows)
-                executed.extend(r["run_index"] for r in rows)
-                n_done += len(rows)
-                n_success += sum(1 for r in rows if _is_success(r, success_key))
-                bar.update(len(rows))
-                bar.set_postfix(success=f"{n_success / max(n_done, 1):.1%}")
+        try:
+            with _sigterm_as_interrupt(), progress_bar(int(n_runs), "montecarlo",
+                                                       disable=not progress) as bar:
+                bar.update(resumed)
+                for kind, item in source:
+                    if kind == "lost":
+                        lost.append(item)
+                        continue
+                    buffer.append(item)
+                    if len(buffer) >= chunk_size:
+                        flush()
+                    n_done += 1
+                    n_success += _is_success(item, success_key)
+                    bar.update(1)
+                    bar.set_postfix(success=f"{n_success / max(n_done, 1):.1%}")
+        except KeyboardInterrupt as exc:
+            source.close()        # stop the workers before anything else
+            flush()
+            saved = resumed + len(executed)
+            raise CampaignInterrupted(saved, "SIGTERM" if isinstance(exc, _Terminated) else "SIGINT",
+                                      out_dir) from None
+        flush()
     if lost:
-        n_lost = sum(len(c) for c, _ in lost)
-        exc = lost[0][1]
-        raise CampaignError(f"{n_lost} runs were lost to worker failures ({type(exc).__name__}: "
-                            f"{exc}); the finished runs are saved: run again to resume")
+        wall_s = time.perf_counter() - t0
+        result = consolidate(out_dir, n_runs, wall_s=wall_s, success_key=success_key,
+                             executed=sorted(executed), resumed=resumed,
+                             info={"seed": int(seed), "workers": workers,
+                                   "executor": _executor_name(scheduler, workers),
+                                   "ranges": ranges.source, "lost_runs": sorted(i for i, _ in lost)})
+        raise CampaignIncomplete(result, lost)
     wall_s = time.perf_counter() - t0
     return consolidate(out_dir, n_runs, wall_s=wall_s, success_key=success_key,
                        executed=sorted(executed), resumed=resumed,
@@ -388,15 +466,29 @@ def _is_success(row: dict[str, Any], success_key: str) -> bool:
 
 
 def _check_ranges(ranges: Ranges, run_fn: RunFn) -> None:
+    """Unknown inputs, then both ends of every range against the run function's bounds, then
+    its own check; every error names the ranges file and the field."""
+    from usv_salvage.errors import ScenarioError
+
     accepted = getattr(run_fn, "input_keys", None)
     if accepted is not None:
         unknown = sorted(set(ranges.inputs) - set(accepted))
         if unknown:
-            from usv_salvage.errors import ScenarioError
-
             raise ScenarioError(ranges.source, f"inputs.{unknown[0]}",
                                 f"not an input of this campaign's run function; known: "
                                 f"{list(accepted)}")
+    bounds = run_fn.input_bounds() if hasattr(run_fn, "input_bounds") else {}
+    for name in ranges.names:
+        if name not in bounds:
+            continue
+        lo_b, hi_b, lo_open, why = bounds[name]
+        for end, value in zip(("low", "high"), ranges.inputs[name], strict=True):
+            below = value <= lo_b if lo_open else value < lo_b
+            if below or value > hi_b:
+                interval = f"{'(' if lo_open else '['}{lo_b:.6g}, {hi_b:.6g}]"
+                raise ScenarioError(ranges.source, f"inputs.{name}",
+                                    f"{list(ranges.inputs[name])}: the {end} end {value!r} is "
+                                    f"outside {interval} ({why})")
     if hasattr(run_fn, "check_ranges"):
         run_fn.check_ranges(ranges)
 

@@ -6,7 +6,10 @@ for the simulation's own randomness, e.g. sensor noise). It may also carry:
     outcome_keys   the result names it returns (failed rows get None for each)
     success_key    the boolean outcome that counts as a success (default "captured")
     config()       a JSON-able dict that, with the class, rebuilds it (stored for replay/resume)
-    check_ranges(ranges)  raise if the ranges make no sense for it
+    input_bounds() name -> (low, high, low_open, why): the interval each input must lie in (the
+                   engine checks *both* ends of every range against it and blames the ranges file)
+    check_ranges(ranges)  raise if the ranges make no sense for it (here: the base scenario with
+                   all low ends, and with all high ends, must validate; errors name the ranges file)
 
 `MissionRun` (the default) varies the STT mission scenario; `ControllerRun` varies a controller
 scenario and runs it through the compiled loop (cheap: used to develop and test the engine, and
@@ -21,6 +24,9 @@ from dataclasses import replace
 from typing import Any
 
 from usv_salvage.errors import ScenarioError
+from usv_salvage.limits import ANGLE_LIMIT_RAD, POSITION_LIMIT_M, StateLimits, hull_radius_m, top_speed_mps
+
+Bounds = dict[str, tuple[float, float, bool, str]]
 
 MISSION_INPUT_KEYS = (
     "target_distance_m",      # from the USV's start position
@@ -56,9 +62,61 @@ def _base_scenario(name: str, duration_s: float | None):
 
 
 def _validate(sc) -> None:
-    from usv_salvage.scenarios.base import KIND_HANDLERS
+    from usv_salvage.scenarios.base import validate_scenario
 
-    KIND_HANDLERS[sc.kind].validate(sc)
+    validate_scenario(sc)
+
+
+def _angle(why: str = "rad") -> tuple[float, float, bool, str]:
+    return (-ANGLE_LIMIT_RAD, ANGLE_LIMIT_RAD, False, why)
+
+
+def _common_bounds(vessel) -> Bounds:
+    top = top_speed_mps(vessel)
+    return {
+        "current_speed_mps": (0.0, top, False, f"at most the top speed of vessel {vessel.name!r} "
+                              "through the water"),
+        "current_direction_rad": _angle(),
+        "initial_heading_rad": _angle(),
+    }
+
+
+def check_corners(run_fn, ranges) -> None:
+    """The base scenario with every low end, and with every high end, must be a valid scenario;
+    a ScenarioError is re-raised naming the ranges file (and its field where it is one)."""
+    for corner, pick in (("low", 0), ("high", 1)):
+        sample = {k: v[pick] for k, v in ranges.inputs.items()}
+        try:
+            run_fn.variant(sample)
+        except ScenarioError as exc:
+            field = "inputs"
+            if ranges.duration_s is not None and (exc.field == "duration_s"
+                                                  or _valid_at_own_duration(run_fn, sample)):
+                field = "campaign.duration_s"    # the duration override is what breaks it
+            raise ScenarioError(ranges.source, field, f"with the {corner} end of every range the "
+                                f"run is invalid: {exc}") from None
+
+
+def _valid_at_own_duration(run_fn, sample) -> bool:
+    """The sample gives a valid scenario when the base scenario keeps its own duration."""
+    config = run_fn.config() if hasattr(run_fn, "config") else None
+    if config is None or "duration_s" not in config:
+        return False
+    try:
+        type(run_fn)(**{**config, "duration_s": None}).variant(sample)
+    except ScenarioError:
+        return False
+    return True
+
+
+def base_scenario_for(ranges):
+    """The base scenario of a ranges file; a bad `campaign.scenario` names the ranges file."""
+    try:
+        return _base_scenario(ranges.scenario, ranges.duration_s)
+    except ScenarioError as exc:
+        field = ("campaign.duration_s" if exc.field == "duration_s" and ranges.duration_s is not None
+                 else "campaign.scenario")
+        raise ScenarioError(ranges.source, field, f"{ranges.scenario!r}: {exc}") from None
 
 
 def _apply_current_and_heading(sc, sample: dict[str, float]):
@@ -93,12 +151,30 @@ class MissionRun:
         return {"scenario": self.scenario, "duration_s": self.duration_s,
                 "drift_with_current": self.drift_with_current}
 
-    def check_ranges(self, ranges) -> None:
+    def input_bounds(self) -> Bounds:
         sc = _base_scenario(self.scenario, self.duration_s)
+        v = sc.vessel
+        top = top_speed_mps(v)
+        return {
+            "target_distance_m": (hull_radius_m(v), POSITION_LIMIT_M, True,
+                                  f"> half the hull diagonal of vessel {v.name!r} (so that no target "
+                                  "starts inside the hull) and within the position bound"),
+            "target_bearing_rad": _angle(),
+            "drift_speed_mps": (0.0, top, False, f"at most the top speed of vessel {v.name!r}"),
+            "drift_direction_rad": _angle(),
+            **_common_bounds(v),
+            "bearing_std_rad": (0.0, math.pi, False, "a standard deviation of a bearing"),
+            "range_std_m": (0.0, POSITION_LIMIT_M, False, "a standard deviation of a range"),
+            "dropout_probability": (0.0, 1.0, False, "a probability"),
+            "outlier_probability": (0.0, 1.0, False, "a probability"),
+        }
+
+    def check_ranges(self, ranges) -> None:
+        sc = base_scenario_for(ranges)
         if sc.kind not in ("mission", "target"):
-            raise ScenarioError(sc.source, "kind", f"MissionRun needs a mission or target scenario, "
-                                f"got kind {sc.kind!r}")
-        self.variant({k: lo for k, (lo, _hi) in ranges.inputs.items()})  # fails early if invalid
+            raise ScenarioError(ranges.source, "campaign.scenario", f"MissionRun needs a mission or "
+                                f"target scenario, got {sc.source} of kind {sc.kind!r}")
+        check_corners(self, ranges)   # fails early if invalid
 
     def variant(self, sample: dict[str, float]):
         """The base scenario with this run's inputs applied (validated).
@@ -177,12 +253,18 @@ class ControllerRun:
         return {"scenario": self.scenario, "duration_s": self.duration_s,
                 "tolerance_rad": self.tolerance_rad}
 
+    def input_bounds(self) -> Bounds:
+        v = _base_scenario(self.scenario, self.duration_s).vessel
+        speed = StateLimits.for_vessel(v).speed_mps
+        return {**_common_bounds(v),
+                "speed_command_mps": (-speed, speed, False, f"2 x the top speed of vessel {v.name!r}")}
+
     def check_ranges(self, ranges) -> None:
-        sc = _base_scenario(self.scenario, self.duration_s)
+        sc = base_scenario_for(ranges)
         if sc.kind != "controller":
-            raise ScenarioError(sc.source, "kind", f"ControllerRun needs a controller scenario, "
-                                f"got kind {sc.kind!r}")
-        self.variant({k: lo for k, (lo, _hi) in ranges.inputs.items()})
+            raise ScenarioError(ranges.source, "campaign.scenario", f"ControllerRun needs a "
+                                f"controller scenario, got {sc.source} of kind {sc.kind!r}")
+        check_corners(self, ranges)
 
     def variant(self, sample: dict[str, float]):
         sc = _apply_current_and_heading(_base_scenario(self.scenario, self.duration_s), sample)
@@ -206,7 +288,7 @@ class ControllerRun:
 
 def default_run_fn(ranges):
     """The run function that fits the ranges' base scenario: mission/target or controller."""
-    sc = _base_scenario(ranges.scenario, ranges.duration_s)
+    sc = base_scenario_for(ranges)
     if sc.kind == "controller":
         if ranges.drift_with_current:
             raise ScenarioError(ranges.source, "target.drift_with_current",

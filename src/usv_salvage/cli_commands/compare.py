@@ -7,6 +7,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+from usv_salvage.cli_commands.options import positive_float
 from usv_salvage.progress import progress_bar
 
 
@@ -17,7 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--laws", default=None, help="comma-separated laws (default: los,ilos,aeclos,alos,plos)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/compare-NAME)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
-    p.add_argument("--duration", type=float, default=None, help="override the scenario duration (s)")
+    p.add_argument("--duration", type=positive_float, default=None,
+                   help="override the scenario duration (s)")
     p.add_argument("--gains", type=Path, default=None, help="controller gains file (as written by `tune`)")
     p.add_argument("--defaults", type=Path, default=None,
                    help="guidance defaults file (as written by python -m usv_salvage.guidance.fairness)")
@@ -45,6 +47,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         if not args.duration > 0.0:
             raise ParameterError("--duration", args.duration, "a duration > 0 s", "compare")
         scenario = dataclasses.replace(scenario, duration_s=float(args.duration))
+        from usv_salvage.scenarios.base import check_common
+
+        check_common(scenario)
     if args.defaults is not None:
         scenario = scenario.with_value("guidance", "defaults_file", str(args.defaults.resolve()))
     laws = parse_laws(args.laws)

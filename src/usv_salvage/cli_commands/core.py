@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from usv_salvage.cli_commands.options import law_name, whole
 from usv_salvage.progress import progress_bar
 
 DEFAULT_SCENARIO = "mission"  # the full STT mission; falls back to the first built-in
@@ -22,8 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/NAME)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--gains", type=Path, default=None, help="gains file (as written by `tune`)")
-    p.add_argument("--guidance", default=None, help="guidance law for path/mission scenarios")
-    p.add_argument("--seed", type=int, default=None, help="seed for sensor noise, if any")
+    p.add_argument("--guidance", type=law_name, default=None,
+                   help="guidance law for path/mission scenarios")
+    p.add_argument("--seed", type=whole(0), default=None, help="seed for sensor noise, if any")
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     p.set_defaults(func=cmd_run)
 
@@ -31,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/reproduce"))
     p.add_argument("--only", default=None, help="comma-separated experiment names")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=whole(1), default=None,
                    help="processes to run experiments on (default: one per core; 1 = in-process)")
     p.set_defaults(func=cmd_reproduce)
 
@@ -58,16 +60,19 @@ def resolve_scenario(name: str | None):
 
 def cmd_run(args: argparse.Namespace) -> int:
     from usv_salvage.cli import print_json
+    from usv_salvage.errors import OptionError
     from usv_salvage.scenarios import load_gains_file, run_scenario
+    from usv_salvage.scenarios.base import KIND_HANDLERS, validate_scenario
 
     scenario = resolve_scenario(args.scenario)
     if args.gains is not None:
         scenario = scenario.with_gains(load_gains_file(args.gains))
     if args.guidance is not None:
+        if "guidance" not in KIND_HANDLERS[scenario.kind].sections:
+            raise OptionError("--guidance", args.guidance, f"a path or mission scenario (a "
+                              f"{scenario.kind!r} scenario has no guidance law)")
         scenario = scenario.with_value("guidance", "law", args.guidance)
-        from usv_salvage.scenarios.base import KIND_HANDLERS
-
-        KIND_HANDLERS[scenario.kind].validate(scenario)
+        validate_scenario(scenario)
     out = args.out if args.out is not None else Path("out") / scenario.name
     out.mkdir(parents=True, exist_ok=True)
     n_steps = int(round(scenario.duration_s / scenario.dt_control_s))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from usv_salvage.cli_commands.options import whole
 from usv_salvage.progress import progress_bar
 
 
@@ -17,10 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "step_responses.png and summary.json.")
     p.add_argument("--scenario", "--config", dest="config", type=Path, default=None, metavar="FILE",
                    help="tuning file (TOML; copy usv_salvage/data/tuning.toml, the default)")
-    p.add_argument("--evaluations", type=int, default=None,
+    p.add_argument("--evaluations", type=whole(1), default=None,
                    help="maximum number of evaluations (default: the file's, 60)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: the file's, 0)")
-    p.add_argument("--workers", type=int, default=1,
+    p.add_argument("--seed", type=whole(0), default=None, help="random seed (default: the file's, 0)")
+    p.add_argument("--workers", type=whole(1), default=1,
                    help="evaluate this many points per round in a local process pool (default 1: "
                    "in-process); results depend on (seed, workers), not on completion order")
     p.add_argument("--out", type=Path, default=Path("out/tune"), help="output folder (default out/tune)")

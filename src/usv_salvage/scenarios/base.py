@@ -10,18 +10,33 @@ Common fields (all kinds):
     [current]       speed_mps, direction_rad (direction the water flows towards; default none)
 Kind-specific sections (`command`, `path`, `guidance`, `target`, `sensor`, ...) are read by the
 kind's handler (see `KIND_HANDLERS`).
+
+Bounds (`check_common`, on every scenario, also after a Monte Carlo run changed it; the README's
+"Inputs and limits" lists them): dt_control_s in [1 ms, 1 s]; at least one and at most
+`MAX_CONTROL_STEPS` control periods (a refusal with the estimate of periods, memory and RK4
+sub-steps, never a run that cannot finish); at most `MAX_SUBSTEPS_PER_PERIOD` RK4 sub-steps per
+period; the initial state within `limits.StateLimits.for_vessel`; the current no faster than the
+vessel's top speed through the water.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Protocol
 
-from usv_salvage.errors import ParameterError, ScenarioError, read_toml_file
+from usv_salvage.errors import DivergenceError, ParameterError, ScenarioError, read_toml_file
+from usv_salvage.limits import (
+    ANGLE_LIMIT_RAD,
+    MAX_CONTROL_PERIOD_S,
+    MIN_CONTROL_PERIOD_S,
+    StateLimits,
+    top_speed_mps,
+)
 from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams, vessel_preset
 from usv_salvage.scenarios.fields import Section
 from usv_salvage.sim import ControlSystem, Environment, SimResult, VesselPlant, simulate
@@ -30,6 +45,12 @@ from usv_salvage.types import VesselState
 
 COMMON_KEYS = ("name", "description", "kind", "duration_s", "dt_control_s", "plant_substep_s",
                "seed", "vessel", "initial_state", "controller", "current")
+# A run must be able to finish: 2,000,000 periods is 55 h at 10 Hz and about 1 GB of results
+# (one row of ~60 float columns per period); 1,000 RK4 sub-steps per period is a 0.1 ms
+# sub-step at 10 Hz, far below what the model needs (0.02 s, sim/simulator.py).
+MAX_CONTROL_STEPS = 2_000_000
+MAX_SUBSTEPS_PER_PERIOD = 1_000
+RESULT_BYTES_PER_STEP = 480
 
 
 @dataclass(frozen=True)
@@ -154,8 +175,6 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
     dt_s = root.number("dt_control_s", 0.1, positive=True)
     substep_s = root.number("plant_substep_s", DEFAULT_PLANT_SUBSTEP_S, positive=True)
     seed = root.integer("seed", 0, min_value=0)
-    if substep_s > dt_s:
-        raise root.error("plant_substep_s", f"{substep_s} is longer than dt_control_s = {dt_s}")
     vessel = read_vessel(root.section("vessel", {}))
 
     init = root.section("initial_state", {})
@@ -181,7 +200,7 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
 
     cur = root.section("current", {})
     current_speed = cur.number("speed_mps", 0.0, min_value=0.0)
-    current_dir = cur.number("direction_rad", 0.0)
+    current_dir = cur.number("direction_rad", 0.0, max_abs=ANGLE_LIMIT_RAD)
     cur.finish()
 
     sections: dict[str, Any] = {}
@@ -195,8 +214,70 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
         plant_substep_s=substep_s, current_speed_mps=current_speed,
         current_direction_rad=current_dir, sections=sections, base_dir=base_dir, seed=seed,
     )
-    handler.validate(scenario)
+    validate_scenario(scenario)
     return scenario
+
+
+def run_size(scenario: Scenario) -> dict[str, float]:
+    """What a run of the scenario costs: control periods, RK4 sub-steps, result bytes."""
+    dt = scenario.dt_control_s
+    steps = int(round(scenario.duration_s / dt))
+    per = max(1, int(math.ceil(dt / scenario.plant_substep_s - 1e-9)))
+    return {"control_steps": steps, "substeps_per_step": per, "substeps": steps * per,
+            "result_bytes": steps * RESULT_BYTES_PER_STEP}
+
+
+def check_common(scenario: Scenario) -> None:
+    """The bounds on the common fields (module docstring); ScenarioError naming file and field."""
+    def err(field: str, problem: str) -> ScenarioError:
+        return ScenarioError(scenario.source, field, problem)
+
+    dt = scenario.dt_control_s
+    if not MIN_CONTROL_PERIOD_S <= dt <= MAX_CONTROL_PERIOD_S:
+        raise err("dt_control_s", f"expected a control period in [{MIN_CONTROL_PERIOD_S:g}, "
+                  f"{MAX_CONTROL_PERIOD_S:g}] s, got {dt!r}")
+    substep = scenario.plant_substep_s
+    if substep > dt:
+        raise err("plant_substep_s", f"{substep} is longer than dt_control_s = {dt}")
+    size = run_size(scenario)
+    if size["substeps_per_step"] > MAX_SUBSTEPS_PER_PERIOD:
+        raise err("plant_substep_s", f"{substep!r} s gives {size['substeps_per_step']:,} RK4 sub-steps "
+                  f"per control period of {dt:g} s ({size['substeps']:,} in the run); at most "
+                  f"{MAX_SUBSTEPS_PER_PERIOD:,} (plant_substep_s >= {dt / MAX_SUBSTEPS_PER_PERIOD:g} s; "
+                  f"the default {DEFAULT_PLANT_SUBSTEP_S} s is accurate to 1e-6)")
+    if size["control_steps"] < 1:
+        raise err("duration_s", f"expected at least one control period (>= dt_control_s = {dt:g} s), "
+                  f"got {scenario.duration_s!r}")
+    if size["control_steps"] > MAX_CONTROL_STEPS:
+        raise err("duration_s", f"{scenario.duration_s!r} s is {size['control_steps']:,} control periods "
+                  f"of {dt:g} s (about {size['result_bytes'] / 1e9:,.1f} GB of results, "
+                  f"{size['substeps']:,} RK4 sub-steps); the limit is {MAX_CONTROL_STEPS:,} periods "
+                  f"({MAX_CONTROL_STEPS * dt:,.0f} s at this period): split the run")
+    lim = StateLimits.for_vessel(scenario.vessel)
+    init = scenario.initial_state
+    for name in ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps"):
+        problem = lim.violation(name, getattr(init, name))
+        if problem is not None:
+            raise err(f"initial_state.{name}", f"expected {problem} for vessel "
+                      f"{scenario.vessel.name!r}, got {getattr(init, name)!r}")
+    problem = lim.speed_violation(init.u_mps, init.v_mps)
+    if problem is not None:
+        raise err("initial_state.u_mps", f"expected {problem}, got (u, v) = ({init.u_mps!r}, "
+                  f"{init.v_mps!r})")
+    top = top_speed_mps(scenario.vessel)
+    if scenario.current_speed_mps > top:
+        raise err("current.speed_mps", f"expected a current <= {top:.4g} m/s (the top speed of vessel "
+                  f"{scenario.vessel.name!r} through the water: against a faster current it cannot "
+                  f"make headway), got {scenario.current_speed_mps!r}")
+    if abs(scenario.current_direction_rad) > ANGLE_LIMIT_RAD:
+        raise err("current.direction_rad", f"expected |direction_rad| <= {ANGLE_LIMIT_RAD:g}, got "
+                  f"{scenario.current_direction_rad!r}")
+
+
+def validate_scenario(scenario: Scenario) -> None:
+    """Every check a scenario gets: the common bounds, then its kind's own (all ScenarioError)."""
+    check_common(scenario)
+    KIND_HANDLERS[scenario.kind].validate(scenario)
 
 
 def builtin_dir() -> Path:
@@ -238,17 +319,25 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
     scenario's own `seed` field when not given, so every run can be replayed exactly."""
     import numpy as np
 
+    if rng_seed is not None and (isinstance(rng_seed, bool) or not isinstance(rng_seed, int | np.integer)
+                                 or rng_seed < 0):
+        raise ParameterError("seed", rng_seed, "a whole number >= 0", "run")
     handler = KIND_HANDLERS[scenario.kind]
     system = handler.build(scenario)
     env = handler.environment(scenario)
-    rng = np.random.default_rng(scenario.seed if rng_seed is None else rng_seed)
-    result = simulate(
-        system, scenario.plant, scenario.initial_state, scenario.duration_s,
-        scenario.dt_control_s, environment=env, rng=rng,
-        meta={"scenario": scenario.name, "kind": scenario.kind, "vessel": scenario.vessel.name,
-              "description": scenario.description},
-        progress=progress,
-    )
+    rng = np.random.default_rng(scenario.seed if rng_seed is None else int(rng_seed))
+    try:
+        result = simulate(
+            system, scenario.plant, scenario.initial_state, scenario.duration_s,
+            scenario.dt_control_s, environment=env, rng=rng,
+            meta={"scenario": scenario.name, "kind": scenario.kind, "vessel": scenario.vessel.name,
+                  "description": scenario.description},
+            progress=progress,
+        )
+    except DivergenceError as exc:
+        raise ScenarioError(scenario.source, "<run>", f"the simulation diverged ({exc}): the vessel "
+                            "model cannot be integrated at these speeds and this plant_substep_s; "
+                            "check the initial state, the current and the commands") from None
     summary = {"scenario": scenario.name, "kind": scenario.kind}
     summary.update(handler.summarize(scenario, result))
     result.meta["summary"] = summary

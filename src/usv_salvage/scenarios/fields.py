@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -42,27 +43,39 @@ class Section:
         return self.data[key]
 
     def number(self, key: str, default: Any = ..., *, min_value: float | None = None,
-               max_value: float | None = None, positive: bool = False) -> float:
+               max_value: float | None = None, positive: bool = False,
+               max_abs: float | None = None, why: str = "") -> float:
+        """A finite number; `min_value` / `max_value` / `positive` / `max_abs` (|value| <=) bound
+        it, `why` says where a bound comes from (e.g. "2 x the vessel's top speed")."""
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(key, f"expected a number, got {value!r}")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise self.error(key, f"expected a finite number, got {value!r}") from None
         if not math.isfinite(value):
             raise self.error(key, f"expected a finite number, got {value!r}")
+        because = f" ({why})" if why else ""
         if positive and value <= 0.0:
             raise self.error(key, f"expected a number > 0, got {value!r}")
         if min_value is not None and value < min_value:
-            raise self.error(key, f"expected a number >= {min_value}, got {value!r}")
+            raise self.error(key, f"expected a number >= {min_value:g}{because}, got {value!r}")
         if max_value is not None and value > max_value:
-            raise self.error(key, f"expected a number <= {max_value}, got {value!r}")
+            raise self.error(key, f"expected a number <= {max_value:g}{because}, got {value!r}")
+        if max_abs is not None and abs(value) > max_abs:
+            raise self.error(key, f"expected |{key}| <= {max_abs:g}{because}, got {value!r}")
         return value
 
-    def integer(self, key: str, default: Any = ..., *, min_value: int | None = None) -> int:
+    def integer(self, key: str, default: Any = ..., *, min_value: int | None = None,
+                max_value: int | None = None) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(key, f"expected a whole number, got {value!r}")
         if min_value is not None and value < min_value:
             raise self.error(key, f"expected a whole number >= {min_value}, got {value!r}")
+        if max_value is not None and value > max_value:
+            raise self.error(key, f"expected a whole number <= {max_value}, got {value!r}")
         return int(value)
 
     def string(self, key: str, default: Any = ..., *, choices: tuple[str, ...] | None = None
@@ -95,8 +108,14 @@ class Section:
             value = {}
         return Section(value, self.source, self._name(key))
 
-    def finish(self) -> None:
+    def finish(self, known: tuple[str, ...] | list[str] | None = None) -> None:
+        """Reject keys that were not read. `known`: every key this table accepts (listed in the
+        error; default: the keys read so far, which is all of them for a reader that asks for
+        each known key)."""
         unknown = sorted(set(self.data) - self._used)
         if unknown:
-            raise self.error(unknown[0], "unknown field (check the spelling; "
-                             f"known here: {sorted(self._used)})")
+            listed = sorted(known) if known is not None else sorted(self._used)
+            close = difflib.get_close_matches(str(unknown[0]), listed, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise self.error(unknown[0], f"unknown field (check the spelling; {hint}"
+                             f"known here: {listed})")

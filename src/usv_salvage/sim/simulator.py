@@ -18,7 +18,7 @@ from typing import Protocol
 
 import numpy as np
 
-from usv_salvage.errors import ParameterError
+from usv_salvage.errors import DivergenceError, ParameterError
 from usv_salvage.model import actuate_propeller, advance_state
 from usv_salvage.params import VesselParams
 from usv_salvage.sim.environment import Environment
@@ -121,7 +121,7 @@ def simulate(
         out = system.step(obs, dt_s)
         cmd_l, cmd_r = out.propellers.n_left_rps, out.propellers.n_right_rps
         if not (math.isfinite(cmd_l) and math.isfinite(cmd_r)):
-            raise FloatingPointError(f"t = {t:.2f} s: the control system returned a non-finite "
+            raise DivergenceError(f"t = {t:.2f} s: the control system returned a non-finite "
                                      f"propeller command ({cmd_l}, {cmd_r})")
         n_l = actuate_propeller(cmd_l, n_l, p, dt_s)
         n_r = actuate_propeller(cmd_r, n_r, p, dt_s)
@@ -137,7 +137,7 @@ def simulate(
             col[k] = value
         advance_state(x, n_l, n_r, p, env.current_x_mps, env.current_y_mps, dt_s, n_sub, x)
         if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"t = {t + dt_s:.2f} s: the vessel state became non-finite "
+            raise DivergenceError(f"t = {t + dt_s:.2f} s: the vessel state became non-finite "
                                      f"({x.tolist()}); the plant sub-step {plant.substep_s} s "
                                      "may be too long for this vessel")
         if progress is not None:

@@ -32,6 +32,7 @@ from usv_salvage.guidance import LAW_NAMES, PathFollowingSystem, law_parameters,
 from usv_salvage.guidance.defaults import read_defaults_file
 from usv_salvage.guidance.laws import PAPER_SPEED_MPS
 from usv_salvage.guidance.metrics import cte_statistics
+from usv_salvage.limits import POSITION_LIMIT_M, top_speed_mps
 from usv_salvage.paths import Path, path_from_spec
 from usv_salvage.scenarios.base import Scenario, register_kind
 from usv_salvage.sim import Environment, SimResult
@@ -42,9 +43,18 @@ def read_path(scenario: Scenario) -> Path:
     if not sec.data:
         raise sec.error("type", "missing: a [path] table with a path spec is required")
     try:
-        return path_from_spec(sec.data)
+        path = path_from_spec(sec.data)
     except PathError as exc:
         raise ScenarioError(scenario.source, "path", str(exc)) from None
+    # Any geometry inside the position bound (a local frame); checked on the built path (its
+    # start, end and length), whatever its type.
+    ends = (path.point(0.0), path.point(path.length_m))
+    if not (np.isfinite(path.length_m) and path.length_m <= 4 * POSITION_LIMIT_M
+            and all(abs(float(c)) <= POSITION_LIMIT_M for pt in ends for c in pt)):
+        raise ScenarioError(scenario.source, "path", f"expected a path within |x|, |y| <= "
+                            f"{POSITION_LIMIT_M:g} m (a local frame); this one runs from {ends[0]} to "
+                            f"{ends[1]}, {path.length_m:g} m long")
+    return path
 
 
 def read_guidance(scenario: Scenario) -> tuple[str, dict[str, dict[str, Any]], dict[str, Any] | None]:
@@ -78,8 +88,12 @@ def read_guidance(scenario: Scenario) -> tuple[str, dict[str, dict[str, Any]], d
 
 
 def read_follow(scenario: Scenario) -> float:
+    """The follow speed: > 0 (a path is not followed at rest) and at most the vessel's top speed
+    through the water."""
     sec = scenario.section("follow")
-    speed = sec.number("speed_mps", PAPER_SPEED_MPS, min_value=0.0)
+    top = top_speed_mps(scenario.vessel)
+    speed = sec.number("speed_mps", PAPER_SPEED_MPS, positive=True, max_value=top,
+                       why=f"the top speed of vessel {scenario.vessel.name!r}")
     sec.finish()
     return speed
 

@@ -2,7 +2,8 @@
 
     [target]    x_m, y_m, vx_mps = 0, vy_mps = 0, drift_with_current = false
                 (drift_with_current = true: the target moves with the [current]; vx/vy must then
-                be absent)
+                be absent). It must start outside the hull (a target at the USV's own position
+                is an error), within the position bound, no faster than the vessel's speed bound.
     [sensor]    bearing_std_rad, range_std_m, dropout_probability, max_range_m,
                 outlier_probability (all optional;
                 a noisy sensor needs `usv-salvage run --seed N`)
@@ -34,9 +35,10 @@ from typing import Any
 import numpy as np
 
 from usv_salvage.angles import wrap_angle
-from usv_salvage.errors import ParameterError
+from usv_salvage.errors import ParameterError, ScenarioError
+from usv_salvage.limits import POSITION_LIMIT_M, StateLimits
 from usv_salvage.salvage import SalvageController, SalvageParams, inside_hull
-from usv_salvage.salvage.params import EstimatorParams
+from usv_salvage.salvage.params import EstimatorParams, check_against_vessel
 from usv_salvage.salvage.terminal import Stage
 from usv_salvage.scenarios.base import Scenario, register_kind
 from usv_salvage.sim import Environment, SensorModel, SimResult, TargetMotion
@@ -47,8 +49,8 @@ _ESTIMATOR_FIELDS = tuple(f for f in EstimatorParams.__dataclass_fields__ if not
 
 def read_target(scenario: Scenario) -> TargetMotion:
     sec = scenario.section("target")
-    x = sec.number("x_m")
-    y = sec.number("y_m")
+    x = sec.number("x_m", max_abs=POSITION_LIMIT_M, why="a local frame")
+    y = sec.number("y_m", max_abs=POSITION_LIMIT_M, why="a local frame")
     drift = sec.boolean("drift_with_current", False)
     if drift:
         for key in ("vx_mps", "vy_mps"):
@@ -60,17 +62,30 @@ def read_target(scenario: Scenario) -> TargetMotion:
     else:
         vx = sec.number("vx_mps", 0.0)
         vy = sec.number("vy_mps", 0.0)
+        limit = StateLimits.for_vessel(scenario.vessel).speed_mps
+        if math.hypot(vx, vy) > limit:
+            raise sec.error("vx_mps", f"expected a target speed |(vx, vy)| <= {limit:.4g} m/s (2 x the "
+                            f"top speed of vessel {scenario.vessel.name!r}), got ({vx!r}, {vy!r})")
     sec.finish()
+    init = scenario.initial_state
+    if inside_hull(init.x_m, init.y_m, init.psi_rad, x, y, scenario.vessel.length_m,
+                   scenario.vessel.beam_m):
+        v = scenario.vessel
+        raise sec.error("x_m", f"the target at ({x!r}, {y!r}) starts inside the hull ({v.length_m:g} x "
+                        f"{v.beam_m:g} m, centred on the USV's initial position ({init.x_m!r}, "
+                        f"{init.y_m!r})): expected a target outside it")
     return TargetMotion(x, y, vx, vy)
 
 
 def read_sensor(scenario: Scenario) -> SensorModel:
     sec = scenario.section("sensor")
     sensor = SensorModel(
-        bearing_std_rad=sec.number("bearing_std_rad", 0.0, min_value=0.0),
-        range_std_m=sec.number("range_std_m", 0.0, min_value=0.0),
+        bearing_std_rad=sec.number("bearing_std_rad", 0.0, min_value=0.0, max_value=math.pi,
+                                   why="beyond pi the bearing is uniform noise"),
+        range_std_m=sec.number("range_std_m", 0.0, min_value=0.0, max_value=POSITION_LIMIT_M),
         dropout_probability=sec.number("dropout_probability", 0.0, min_value=0.0, max_value=1.0),
-        max_range_m=(sec.number("max_range_m", positive=True) if sec.has("max_range_m") else math.inf),
+        max_range_m=(sec.number("max_range_m", positive=True, max_value=2 * POSITION_LIMIT_M)
+                     if sec.has("max_range_m") else math.inf),
         outlier_probability=sec.number("outlier_probability", 0.0, min_value=0.0, max_value=1.0),
     )
     sec.finish()
@@ -104,10 +119,10 @@ def read_salvage(scenario: Scenario) -> SalvageParams:
             for ek in list(est.data):
                 if ek in _ESTIMATOR_FIELDS:
                     ev[ek] = est.raw(ek)
-            est.finish()
+            est.finish(known=_ESTIMATOR_FIELDS)
         elif key in _SALVAGE_FIELDS:
             values[key] = sec.raw(key)
-    sec.finish()
+    sec.finish(known=_SALVAGE_FIELDS)
     try:
         values["estimator"] = EstimatorParams(**estimator_noise_from_sensor(read_sensor(scenario), ev))
     except ParameterError as exc:
@@ -119,9 +134,16 @@ def read_salvage(scenario: Scenario) -> SalvageParams:
                                                       "(use kind 'mission')")
         values["rapid_approach_enabled"] = False
     try:
-        return SalvageParams(**values)
+        params = SalvageParams(**values)
+        check_against_vessel(params, scenario.vessel)
     except ParameterError as exc:
         raise sec.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
+    dt = scenario.dt_control_s
+    if not params.min_dt_s <= dt <= params.max_dt_s:
+        raise ScenarioError(scenario.source, "dt_control_s", f"expected a control period in "
+                            f"[salvage.min_dt_s, salvage.max_dt_s] = [{params.min_dt_s:g}, "
+                            f"{params.max_dt_s:g}] s (what the salvage controller accepts), got {dt!r}")
+    return params
 
 
 def read_guidance(scenario: Scenario) -> tuple[str, dict[str, Any]]:
@@ -138,7 +160,8 @@ def read_guidance(scenario: Scenario) -> tuple[str, dict[str, Any]]:
 
 def read_summary_settings(scenario: Scenario) -> float:
     sec = scenario.section("summary")
-    window = sec.number("capture_window_s", 10.0, min_value=0.0)
+    window = sec.number("capture_window_s", 10.0, min_value=0.0, max_value=scenario.duration_s,
+                        why="duration_s")
     sec.finish()
     return window
 
@@ -186,6 +209,8 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
     r_w = params.workspace_radius_m
     in_ws = (dist <= r_w) & (yb <= 0.0)
     t = result.time_s
+    if len(t) == 0:
+        raise ValueError("a target scenario's result has no rows")
     dt = float(t[1] - t[0]) if len(t) > 1 else scenario.dt_control_s
     t_end = float(t[-1])
     captured_now = bool(in_ws[-1])
