@@ -139,7 +139,7 @@ def test_compiled_and_interpreted_paths_agree():
 
 def test_a_diverging_vessel_is_flagged_not_fatal():
     # A yaw inertia this small makes the plant far too stiff for one RK4 step per 0.1 s.
-    stiff = PAPER_SIM.replace(m_r_kgm2=1e-4, name="stiff")
+    stiff = PAPER_SIM.replace(m_r_kgm2=1e-3, name="stiff")
     x0 = np.array([[0, 0, 0, 3.0, 0, 0.5], [0, 0, 0, 3.0, 0, 0.5]], dtype=float)
     res = simulate_batch(stiff, x0, Signal("constant", 1.0), Signal("constant", 3.0), 20.0,
                          substep_s=0.1)

@@ -13,8 +13,8 @@ from usv_salvage.params import PAPER_EXPERIMENT, PAPER_SIM, ControllerGains, ves
 @pytest.mark.parametrize(
     ("field", "value", "expected"),
     [
-        ("m_u_kg", -1.0, "> 0"),
-        ("prop_diameter_m", 0.0, "> 0"),
+        ("m_u_kg", -1.0, "[0.1, "),
+        ("prop_diameter_m", 0.0, "[0.001, "),
         ("k_t", math.nan, "finite"),
         ("n_max_rps", math.inf, "finite"),
         ("x_u_kgps", -0.1, ">= 0"),

@@ -42,7 +42,7 @@ def test_good_file_runs(tmp_path):
     [
         (('duration_s = 5.0', 'duration_s = -5.0'), "duration_s", "> 0"),
         (('duration_s = 5.0', 'duration_s = "long"'), "duration_s", "number"),
-        (('preset = "paper-sim"', 'preset = "paper-sim"\nm_u_kg = -3.0'), "vessel.m_u_kg", "> 0"),
+        (('preset = "paper-sim"', 'preset = "paper-sim"\nm_u_kg = -3.0'), "vessel.m_u_kg", "[0.1, "),
         (('preset = "paper-sim"', 'preset = "nope"'), "vessel.preset", "paper-sim"),
         (('kind = "controller"', 'kind = "bogus"'), "kind", "one of"),
         (('value = 1.0', 'value = 1.0, ampltude = 2'), "command.speed.ampltude", "unknown field"),

@@ -40,6 +40,7 @@ from numba import types
 from usv_salvage.angles import wrap_angle
 from usv_salvage.paths.kernels import path_length, path_project
 from usv_salvage.paths.segmentation import is_curved_kernel
+from usv_salvage.vessels.layout import N_VESSEL_SLOTS
 
 # --- ctx: what the loop tells the law --------------------------------------------------------
 CTX_U_D = 0        # desired surge speed [m/s] (segmentation speed of eq. 10, PLOS prediction)
@@ -89,9 +90,9 @@ GP_PLOS_NORM = 8      # 1: sum |y_e|, 2: sum y_e^2
 GP_PLOS_XTOL = 9      # search tolerance on beta [rad]
 GP_PLOS_MAXEVAL = 10  # cap on cost evaluations per control step
 GP_PLOS_EXACT_PROJECTION = 11  # 1: windowed search at every prediction step; 0: Newton tracking
-GP_PLOS_P0 = 12       # vessel parameter vector (params.N_VESSEL_SLOTS = 12 slots)
-GP_PLOS_G0 = 24       # controller gains (6 slots)
-N_GP_PLOS = 30
+GP_PLOS_P0 = 12       # vessel parameter vector (N_VESSEL_SLOTS slots)
+GP_PLOS_G0 = GP_PLOS_P0 + N_VESSEL_SLOTS   # controller gains (6 slots)
+N_GP_PLOS = GP_PLOS_G0 + 6
 
 # Law codes (index into LAW_NAMES order of guidance/__init__).
 LAW_LOS, LAW_ILOS, LAW_AECLOS, LAW_ALOS, LAW_PLOS = range(5)

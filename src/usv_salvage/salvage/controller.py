@@ -59,10 +59,11 @@ from collections.abc import Mapping
 from typing import Any
 
 from usv_salvage.angles import wrap_angle
+from usv_salvage.boat import load_boat, preset_gains
 from usv_salvage.controller import HeadingSpeedController
 from usv_salvage.errors import MeasurementError, ParameterError
 from usv_salvage.model import actuate_propeller
-from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams
+from usv_salvage.params import ControllerGains, Vessel
 from usv_salvage.salvage import keypoint as kp
 from usv_salvage.salvage.estimator import TargetEstimator
 from usv_salvage.salvage.params import BEARING_FRAMES, SalvageParams, max_thrust_accel_mps2
@@ -94,12 +95,13 @@ class SalvageController:
 
     STOP = PropellerCommand(0.0, 0.0, False)
 
-    def __init__(self, vessel: VesselParams, params: SalvageParams | None = None,
-                 gains: ControllerGains = TABLE1_GAINS, guidance_law: str = "plos",
+    def __init__(self, vessel: Vessel, params: SalvageParams | None = None,
+                 gains: ControllerGains | None = None, guidance_law: str = "plos",
                  guidance_overrides: Mapping[str, Any] | None = None) -> None:
         self.vessel = vessel
         self.params = params if params is not None else SalvageParams()
-        self.gains = gains
+        # No silent Table 1: the gains of the vessel's boat preset, or an error asking for them.
+        self.gains = gains = gains if gains is not None else preset_gains(vessel)
         pr = self.params
         if pr.aux_radius_m <= 0.5 * vessel.beam_m:
             raise ParameterError("workspace_radius_m", pr.workspace_radius_m,
@@ -121,6 +123,17 @@ class SalvageController:
         accel = pr.speed_slew_fraction * max_thrust_accel_mps2(vessel)
         self.slew = SpeedSlew(accel, accel)
         self.reset()
+
+    @classmethod
+    def from_boat(cls, boat: Any, **kw: Any) -> SalvageController:
+        """The controller for a boat: a preset name, a directory written by `onboard`, a boat.toml
+        or a `BoatConfig` (vessel, gains and [salvage] settings from it)."""
+        cfg = load_boat(boat)
+        try:
+            params = SalvageParams.from_mapping(cfg.salvage)
+        except ParameterError as exc:
+            raise ParameterError(f"salvage.{exc.field}", exc.value, exc.expected, cfg.source) from None
+        return cls(cfg.vessel, params, gains=cfg.gains, **kw)
 
     # --- state ---------------------------------------------------------------------------------
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from usv_salvage.errors import ParameterError
-from usv_salvage.params import VesselParams, _Validated, check_nonnegative, check_positive, check_range
+from usv_salvage.params import Vessel, _Validated, check_nonnegative, check_positive, check_range
 
 WATER_VELOCITY_MODELS = ("target_drift", "none")
 BEARING_FRAMES = ("global", "body", "body_cw")
@@ -221,24 +221,23 @@ class SalvageParams(_Validated):
         """R_s, the radius of the auxiliary circle."""
         return self.aux_circle_ratio * self.workspace_radius_m
 
-    def brake_margin_m(self, vessel: VesselParams) -> float:
+    def brake_margin_m(self, vessel: Vessel) -> float:
         """0.1 b of section 3.2.1: brake when l_t - R_s falls to this."""
         return self.brake_margin_beam_fraction * vessel.beam_m
 
-    def terminal_switch_m(self, vessel: VesselParams) -> float:
+    def terminal_switch_m(self, vessel: Vessel) -> float:
         return self.terminal_switch_lengths * vessel.length_m
 
-    def rapid_resume_m(self, vessel: VesselParams) -> float:
+    def rapid_resume_m(self, vessel: Vessel) -> float:
         return self.rapid_resume_lengths * vessel.length_m
 
-    def brake_clearance_m(self, vessel: VesselParams) -> float:
+    def brake_clearance_m(self, vessel: Vessel) -> float:
         return self.brake_clearance_lengths * vessel.length_m
 
 
-def max_thrust_accel_mps2(vessel: VesselParams) -> float:
+def max_thrust_accel_mps2(vessel: Vessel) -> float:
     """Acceleration of the vessel from both propellers at n_max, drag ignored."""
-    thrust = (1.0 - vessel.thrust_deduction) * 2.0 * vessel.thrust_coeff_ns2 * vessel.n_max_rps**2
-    return thrust / vessel.m_u_kg
+    return vessel.max_thrust_accel_mps2()
 
 
 def check_salvage_params(value: Any) -> SalvageParams:

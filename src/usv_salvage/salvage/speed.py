@@ -24,15 +24,17 @@ from __future__ import annotations
 import math
 
 from usv_salvage._jit import njit
-from usv_salvage.params import P_M_U, P_N_MAX, P_NDOT_MAX, P_T_P, P_THRUST, P_X_U
+from usv_salvage.model import surge_drag_n, surge_force_n
+from usv_salvage.params import P_K_ASTERN, P_M_U, P_N_MAX, P_NDOT_MAX, P_T_P, P_THRUST
 
 
 @njit
 def thrust_feedforward_rps(u_water_d_mps, accel_d_mps2, p):
     """Propeller speed (both propellers) whose thrust balances drag at the desired speed through
     the water plus the desired acceleration; clamped to +-n_max."""
-    force = p[P_X_U] * u_water_d_mps + p[P_M_U] * accel_d_mps2
-    per_prop = abs(force) / (2.0 * (1.0 - p[P_T_P]) * p[P_THRUST])
+    force = surge_drag_n(u_water_d_mps, p) + p[P_M_U] * accel_d_mps2
+    k = p[P_THRUST] if force >= 0.0 else p[P_K_ASTERN]
+    per_prop = abs(force) / (2.0 * (1.0 - p[P_T_P]) * k)
     n = math.sqrt(per_prop)
     if force < 0.0:
         n = -n
@@ -81,7 +83,7 @@ def stopping_distance_m(u_water_mps, n_left_rps, n_right_rps, p, step_s):
     for _ in range(100000):
         nl = max(nl - dn, -n_max)
         nr = max(nr - dn, -n_max)
-        force = (1.0 - p[P_T_P]) * p[P_THRUST] * (nl * abs(nl) + nr * abs(nr)) - p[P_X_U] * u
+        force = surge_force_n(u, nl, nr, p)
         u_new = u + step_s * force / p[P_M_U]
         if u_new <= 0.0:
             # Linear interpolation of the last partial step.
@@ -106,6 +108,6 @@ def speed_after_release_mps(u_water_mps, n_left_rps, n_right_rps, p, step_s):
             break
         nl = max(nl - dn, 0.0) if nl > 0.0 else min(nl + dn, 0.0)
         nr = max(nr - dn, 0.0) if nr > 0.0 else min(nr + dn, 0.0)
-        force = (1.0 - p[P_T_P]) * p[P_THRUST] * (nl * abs(nl) + nr * abs(nr)) - p[P_X_U] * u
+        force = surge_force_n(u, nl, nr, p)
         u = u + step_s * force / p[P_M_U]
     return u

@@ -4,9 +4,12 @@ and what to command. Built-in ones ship in `scenarios/builtin/`; users copy and 
 Common fields (all kinds):
     name, description, kind, duration_s, dt_control_s (0.1), plant_substep_s (0.02),
     seed (0: seeds the random generator of sensor noise; `run --seed` overrides it)
-    [vessel]        preset = "paper-sim" | "paper-experiment", plus any VesselParams field to override
+    [vessel]        preset = a vessel preset (usv_salvage.vessels) plus fields to override, or
+                    model = "printed" | "general" with all of that model's fields
     [initial_state] x_m, y_m, psi_rad, u_mps, v_mps, r_radps (all default 0)
-    [controller]    gains = "table1" or a table k_vp..k_hd; or gains_file = "tuned.toml"
+    [controller]    gains = "boat" (default: the gains of the boat preset the vessel comes from;
+                    a custom vessel must give its own), "table1", a table k_vp..k_hd, or
+                    gains_file = "tuned.toml"
     [current]       speed_mps, direction_rad (direction the water flows towards; default none)
 Kind-specific sections (`command`, `path`, `guidance`, `target`, `sensor`, ...) are read by the
 kind's handler (see `KIND_HANDLERS`).
@@ -21,12 +24,14 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Protocol
 
+from usv_salvage.boat import preset_gains, read_vessel_mapping
 from usv_salvage.errors import ParameterError, ScenarioError, read_toml_file
-from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams, vessel_preset
+from usv_salvage.params import TABLE1_GAINS, ControllerGains
 from usv_salvage.scenarios.fields import Section
 from usv_salvage.sim import ControlSystem, Environment, SimResult, VesselPlant, simulate
 from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
 from usv_salvage.types import VesselState
+from usv_salvage.vessels import Vessel
 
 COMMON_KEYS = ("name", "description", "kind", "duration_s", "dt_control_s", "plant_substep_s",
                "seed", "vessel", "initial_state", "controller", "current")
@@ -38,7 +43,7 @@ class Scenario:
     description: str
     kind: str
     source: str
-    vessel: VesselParams
+    vessel: Vessel
     initial_state: VesselState
     gains: ControllerGains
     duration_s: float
@@ -122,24 +127,19 @@ def _gains_from_section(sec: Section) -> ControllerGains:
     return ControllerGains(**values)
 
 
-def read_vessel(sec: Section) -> VesselParams:
-    preset_name = sec.string("preset", "paper-sim")
+def read_vessel(sec: Section) -> Vessel:
+    """[vessel]: `preset` (default "paper-sim") plus fields to override, or `model` ("printed" |
+    "general") with all of that model's fields (see usv_salvage.vessels and boat.read_vessel_mapping)."""
+    data = dict(sec.data)
+    if "model" not in data:
+        data.setdefault("preset", "paper-sim")
+    for key in sec.data:
+        sec.raw(key)
     try:
-        base = vessel_preset(preset_name)
+        return read_vessel_mapping(data)
     except ParameterError as exc:
-        raise sec.error("preset", str(exc)) from None
-    overrides: dict[str, Any] = {}
-    for key in list(sec.data):
-        if key == "preset":
-            continue
-        if key == "name":
-            overrides[key] = sec.string(key)
-        elif key in VesselParams.__dataclass_fields__ and not key.startswith("_"):
-            overrides[key] = sec.number(key)
-    sec.finish()
-    try:
-        return base.replace(**overrides) if overrides else base
-    except ParameterError as exc:
+        if exc.field == "preset":
+            raise sec.error("preset", str(exc)) from None
         raise sec.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
 
 
@@ -174,9 +174,16 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
         gains = load_gains_file(gfile)
     elif ctrl.has("gains") and isinstance(ctrl.data["gains"], dict):
         gains = _gains_from_section(ctrl.section("gains"))
-    else:
-        ctrl.string("gains", "table1", choices=("table1",))
+    elif ctrl.string("gains", "boat", choices=("table1", "boat")) == "table1":
         gains = TABLE1_GAINS
+    else:
+        # The gains of the boat preset the vessel comes from; a custom vessel must give its own.
+        vsec = root.data.get("vessel", {})
+        preset = vsec.get("preset", "paper-sim") if "model" not in vsec else None
+        try:
+            gains = preset_gains(preset if preset is not None else vessel)
+        except ParameterError as exc:
+            raise ctrl.error("gains", f"{exc.expected}") from None
     ctrl.finish()
 
     cur = root.section("current", {})

@@ -19,15 +19,11 @@ from typing import Protocol
 import numpy as np
 
 from usv_salvage.errors import ParameterError
-from usv_salvage.model import actuate_propeller, advance_state
-from usv_salvage.params import VesselParams
+from usv_salvage.model import DEFAULT_PLANT_SUBSTEP_S, actuate_propeller, advance_state
 from usv_salvage.sim.environment import Environment
 from usv_salvage.sim.result import SimResult
 from usv_salvage.types import ControlOutput, VesselState
-
-# RK4 sub-step of 0.02 s: |lambda h| ~ 0.44 for the stiffest mode (yaw at 5 m/s, ~22 1/s),
-# far inside RK4's stability region (2.78), and within 1e-6 of solve_ivp (tests).
-DEFAULT_PLANT_SUBSTEP_S = 0.02
+from usv_salvage.vessels import Vessel
 
 
 @dataclass(frozen=True)
@@ -56,7 +52,7 @@ class ControlSystem(Protocol):
 class VesselPlant:
     """The vessel model plus its integrator settings (a const description; state lives outside)."""
 
-    vessel: VesselParams
+    vessel: Vessel
     substep_s: float = DEFAULT_PLANT_SUBSTEP_S
 
     def __post_init__(self) -> None:
