@@ -12,20 +12,22 @@ keeps the float resolution below 2 nm), angles |a| <= 1e4 rad (an unwrapped head
 2 pi; 1e4 rad keeps the resolution below 2e-12 rad), time stamps |t| <= 1e10 s (Unix time fits;
 the resolution stays below 2 us), a control period in [1 ms, 1 s].
 
-The boat's bounds (`StateLimits.for_vessel`): speeds over ground |u|, |v|, |(u, v)| <= 2 U
-(U = the top speed through the water at full thrust: the boat at full speed plus a current as
-fast, the largest current a scenario accepts); yaw rate |r| <= 2 R (R = the steady turn rate in
-place at full differential thrust); each capped at an absolute ceiling (100 m/s, 20 rad/s) for a
-vessel whose model has no damping and so no finite top speed or turn rate.
+The boat's bounds (`StateLimits.for_vessel`, from `usv_salvage.vessels.capabilities`, so for
+any model kind): speeds over ground |u|, |v|, |(u, v)| <= 2 U (U = the top speed through calm
+water at full thrust, ahead or astern: the boat at full speed plus a current as fast, the largest
+current a scenario accepts); yaw rate |r| <= 2 R (R = the steady spin rate in place at full
+differential thrust); each capped at an absolute ceiling (100 m/s, 20 rad/s) for a vessel whose
+model has no damping and so no finite top speed or spin rate.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
 
-from usv_salvage.params import VesselParams
+from usv_salvage.params import Vessel
 
 POSITION_LIMIT_M = 1e7
 ANGLE_LIMIT_RAD = 1e4
@@ -38,27 +40,34 @@ SPEED_CEILING_MPS = 100.0
 YAW_RATE_CEILING_RADPS = 20.0
 
 
-def top_speed_mps(vessel: VesselParams) -> float:
-    """Steady surge speed through the water at full thrust (inf for an undamped model).
+@functools.lru_cache(maxsize=64)
+def _capabilities(vessel: Vessel) -> tuple[float, float]:
+    """(top speed ahead or astern, spin rate) from `vessels.capabilities` (any model kind,
+    simulated through the compiled kernels; about 0.2 s, once per vessel and process); inf for a
+    model without the damping that makes them finite."""
+    from usv_salvage.errors import ParameterError
+    from usv_salvage.vessels.capabilities import capabilities
 
-    For now from `VesselParams.steady_speed_mps(n_max)`; to be replaced by the model-agnostic
-    top speed of `usv_salvage.vessels.capabilities` when that lands."""
-    if vessel.x_u_kgps <= 0.0:
-        return math.inf
-    return float(vessel.steady_speed_mps(vessel.n_max_rps))
-
-
-def turn_rate_in_place_radps(vessel: VesselParams) -> float:
-    """Steady yaw rate at zero speed with the propellers at +-n_max (yaw moment over yaw damping,
-    eq. 7 at u = v = 0); inf for an undamped model."""
-    if vessel.n_r_kgm2ps <= 0.0:
-        return math.inf
-    moment = ((1.0 + vessel.yaw_moment_coeff) * vessel.prop_half_spacing_m
-              * 2.0 * vessel.thrust_coeff_ns2 * vessel.n_max_rps**2)
-    return moment / vessel.n_r_kgm2ps
+    try:
+        cap = capabilities(vessel)
+    except (ParameterError, ValueError, ArithmeticError):
+        return math.inf, math.inf
+    top = max(abs(cap.top_speed_mps), abs(cap.top_speed_astern_mps))
+    spin = abs(cap.spin_rate_radps)
+    return (top if math.isfinite(top) else math.inf), (spin if math.isfinite(spin) else math.inf)
 
 
-def hull_radius_m(vessel: VesselParams) -> float:
+def top_speed_mps(vessel: Vessel) -> float:
+    """Steady speed through calm water at full thrust, ahead or astern (the larger)."""
+    return _capabilities(vessel)[0]
+
+
+def turn_rate_in_place_radps(vessel: Vessel) -> float:
+    """Steady yaw rate turning in place at full differential thrust (the capabilities' spin)."""
+    return _capabilities(vessel)[1]
+
+
+def hull_radius_m(vessel: Vessel) -> float:
     """Half the diagonal of the L x b hull rectangle: a target farther than this from the body
     origin is outside the hull whatever the heading."""
     return 0.5 * math.hypot(vessel.length_m, vessel.beam_m)
@@ -74,7 +83,7 @@ class StateLimits:
     yaw_rate_radps: float
 
     @classmethod
-    def for_vessel(cls, vessel: VesselParams) -> StateLimits:
+    def for_vessel(cls, vessel: Vessel) -> StateLimits:
         return cls(position_m=POSITION_LIMIT_M, angle_rad=ANGLE_LIMIT_RAD,
                    speed_mps=min(SPEED_MARGIN * top_speed_mps(vessel), SPEED_CEILING_MPS),
                    yaw_rate_radps=min(YAW_RATE_MARGIN * turn_rate_in_place_radps(vessel),
@@ -105,7 +114,7 @@ class StateLimits:
         return f"a speed |(u, v)| <= {self.speed_mps:.6g} m/s (2 x the vessel's top speed)"
 
 
-def describe_limits(vessel: VesselParams) -> dict[str, Any]:
+def describe_limits(vessel: Vessel) -> dict[str, Any]:
     """The bounds for one vessel, for the README table and for error messages."""
     lim = StateLimits.for_vessel(vessel)
     return {"vessel": vessel.name, "top_speed_mps": top_speed_mps(vessel),

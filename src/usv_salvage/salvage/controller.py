@@ -66,10 +66,11 @@ from collections.abc import Mapping
 from typing import Any
 
 from usv_salvage.angles import wrap_angle
+from usv_salvage.boat import load_boat, preset_gains
 from usv_salvage.controller import HeadingSpeedController
-from usv_salvage.errors import MeasurementError
+from usv_salvage.errors import MeasurementError, ParameterError
 from usv_salvage.model import actuate_propeller
-from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams
+from usv_salvage.params import ControllerGains, Vessel
 from usv_salvage.salvage import keypoint as kp
 from usv_salvage.salvage.estimator import TargetEstimator
 from usv_salvage.salvage.inputs import (
@@ -102,13 +103,14 @@ class SalvageController:
 
     STOP = PropellerCommand(0.0, 0.0, False)
 
-    def __init__(self, vessel: VesselParams, params: SalvageParams | None = None,
-                 gains: ControllerGains = TABLE1_GAINS, guidance_law: str = "plos",
+    def __init__(self, vessel: Vessel, params: SalvageParams | None = None,
+                 gains: ControllerGains | None = None, guidance_law: str = "plos",
                  guidance_overrides: Mapping[str, Any] | None = None, *, warm_up: bool = True
                  ) -> None:
         self.vessel = vessel
         self.params = params if params is not None else SalvageParams()
-        self.gains = gains
+        # No silent Table 1: the gains of the vessel's boat preset, or an error asking for them.
+        self.gains = gains = gains if gains is not None else preset_gains(vessel)
         pr = self.params
         check_against_vessel(pr, vessel)
         self.guidance_law = guidance_law
@@ -140,6 +142,17 @@ class SalvageController:
         from usv_salvage.salvage.warmup import warm_up_controller
 
         return warm_up_controller(self)
+
+    @classmethod
+    def from_boat(cls, boat: Any, **kw: Any) -> SalvageController:
+        """The controller for a boat: a preset name, a directory written by `onboard`, a boat.toml
+        or a `BoatConfig` (vessel, gains and [salvage] settings from it)."""
+        cfg = load_boat(boat)
+        try:
+            params = SalvageParams.from_mapping(cfg.salvage)
+        except ParameterError as exc:
+            raise ParameterError(f"salvage.{exc.field}", exc.value, exc.expected, cfg.source) from None
+        return cls(cfg.vessel, params, gains=cfg.gains, **kw)
 
     # --- state ---------------------------------------------------------------------------------
 

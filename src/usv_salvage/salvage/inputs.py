@@ -44,7 +44,7 @@ from typing import Any
 from usv_salvage.angles import wrap_angle
 from usv_salvage.errors import MeasurementError
 from usv_salvage.limits import ANGLE_LIMIT_RAD, TIME_LIMIT_S, StateLimits
-from usv_salvage.params import VesselParams
+from usv_salvage.params import Vessel
 from usv_salvage.salvage.params import BEARING_FRAMES
 from usv_salvage.types import VesselState, real_value
 
@@ -69,7 +69,7 @@ class InputLimits:
     angle_rad: float = ANGLE_LIMIT_RAD
 
     @classmethod
-    def for_controller(cls, vessel: VesselParams, params: Any) -> InputLimits:
+    def for_controller(cls, vessel: Vessel, params: Any) -> InputLimits:
         """params: a `SalvageParams` (or anything with `max_range_m`)."""
         return cls(StateLimits.for_vessel(vessel), float(params.max_range_m))
 
