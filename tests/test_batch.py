@@ -99,7 +99,8 @@ def test_record_false_keeps_finals_and_metrics():
 
 def test_simulate_compiled_equals_run_scenario():
     sc = replace(load_scenario("controller-1ms"), duration_s=40.0)
-    sc = replace(sc, current_speed_mps=0.2, current_direction_rad=0.7)
+    sc = replace(sc, current_speed_mps=0.2, current_direction_rad=0.7).with_value(
+        "command", "metrics_after_s", 20.0)   # inside the shortened run
     ref = run_scenario(sc)
     got = simulate_compiled(sc)
     assert max_diff(got.states, ref.result.states) <= TOL
@@ -149,7 +150,8 @@ def test_a_diverging_vessel_is_flagged_not_fatal():
     assert np.isnan(res.states[0, k + 1:]).all()
     assert np.isfinite(res.states[0, : k + 1]).all()
     sc = replace(load_scenario("controller-1ms"), vessel=stiff, plant_substep_s=0.1, duration_s=20.0,
-                 initial_state=VesselState(u_mps=3.0, r_radps=0.5))
+                 initial_state=VesselState(u_mps=3.0, r_radps=0.5)).with_value(
+                     "command", "metrics_after_s", 10.0)
     with pytest.raises(FloatingPointError, match="non-finite"):
         simulate_compiled(sc)
 

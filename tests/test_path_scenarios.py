@@ -94,7 +94,7 @@ def test_guidance_law_from_the_scenario_and_overrides(tmp_path):
     (('law = "los"', 'law = "lso"'), "guidance.law", "one of"),
     (('horizon_steps = 20', 'horizon_step = 20'), "guidance.plos.horizon_step", "one of"),
     (('horizon_steps = 20', 'horizon_steps = -3'), "guidance.plos.horizon_steps", ">= 1"),
-    (('speed_mps = 5.0', 'speed_mps = -1.0'), "follow.speed_mps", ">= 0"),
+    (('speed_mps = 5.0', 'speed_mps = -1.0'), "follow.speed_mps", "> 0"),
     (('arc_radius_m = 400.0', 'arc_radius_m = -4.0'), "path", "arc_radius_m"),
     (('type = "straight_arc"', 'type = "spiral"'), "path", "type"),
 ])
@@ -112,7 +112,7 @@ def test_cli_run_with_guidance_override(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["guidance"] == "ilos" and out["reached_end"] is True
     assert main(["run", "path-dubins", "--guidance", "nope", "--out", str(tmp_path)]) == 2
-    assert "guidance.law" in capsys.readouterr().err
+    assert "--guidance" in capsys.readouterr().err   # the option is blamed, not the file
 
 
 def test_compare_cli_end_to_end(tmp_path, capsys):

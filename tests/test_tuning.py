@@ -240,7 +240,7 @@ def test_tuned_gains_file_round_trips_into_a_scenario(tmp_path, small_study):
     run = run_scenario(scenario)
     # The same run as controller-1ms (shortened) with the gains handed over in Python.
     direct = run_scenario(dataclasses.replace(load_scenario("controller-1ms"), duration_s=60.0)
-                          .with_gains(gains))
+                          .with_value("command", "metrics_after_s", 40.0).with_gains(gains))
     np.testing.assert_array_equal(run.result.states, direct.result.states)
     assert math.isfinite(run.summary["heading_error_max_rad"])
     history = paths["history"].read_text().splitlines()

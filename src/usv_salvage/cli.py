@@ -60,7 +60,10 @@ def main(argv: list[str] | None = None) -> int:
     that differs, runs lost to a dead worker), 2 a bad input (file, field, option; one line on
     stderr naming it), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:   # --help, or a bad option (argparse printed it, naming the option)
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     try:
         return int(args.func(args) or 0)
     except UsvSalvageError as exc:

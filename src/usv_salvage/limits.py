@@ -15,8 +15,8 @@ the resolution stays below 2 us), a control period in [1 ms, 1 s].
 The boat's bounds (`StateLimits.for_vessel`, from `usv_salvage.vessels.capabilities`, so for
 any model kind): speeds over ground |u|, |v|, |(u, v)| <= 2 U (U = the top speed through calm
 water at full thrust, ahead or astern: the boat at full speed plus a current as fast, the largest
-current a scenario accepts); yaw rate |r| <= 2 R (R = the steady spin rate in place at full
-differential thrust); each capped at an absolute ceiling (100 m/s, 20 rad/s) for a vessel whose
+current a scenario accepts); yaw rate |r| <= 3 R (R = the steady spin rate in place at full
+differential thrust: the boat's own turn plus waves and gusts); each capped at an absolute ceiling (100 m/s, 20 rad/s) for a vessel whose
 model has no damping and so no finite top speed or spin rate.
 """
 
@@ -35,7 +35,7 @@ TIME_LIMIT_S = 1e10
 MIN_CONTROL_PERIOD_S = 1e-3
 MAX_CONTROL_PERIOD_S = 1.0
 SPEED_MARGIN = 2.0          # over-ground speeds: top speed through the water + a current as fast
-YAW_RATE_MARGIN = 2.0       # twice the steady turn rate in place
+YAW_RATE_MARGIN = 3.0       # the spin rate in place, plus waves and gusts
 SPEED_CEILING_MPS = 100.0
 YAW_RATE_CEILING_RADPS = 20.0
 
@@ -98,7 +98,7 @@ class StateLimits:
         if name in ("u_mps", "v_mps"):
             return self.speed_mps, "m/s (2 x the vessel's top speed)"
         if name == "r_radps":
-            return self.yaw_rate_radps, "rad/s (2 x the vessel's turn rate in place)"
+            return self.yaw_rate_radps, "rad/s (3 x the vessel's spin rate in place)"
         raise KeyError(name)
 
     def violation(self, name: str, value: float) -> str | None:

@@ -108,9 +108,10 @@ def measure_sim_throughput(scenario: str = "controller-1ms", repeats: int = 5) -
 
 
 def _replace_duration(scenario, duration_s: float):
+    """The scenario shortened (a compilation run), its metrics window moved inside it."""
     from dataclasses import replace
 
-    return replace(scenario, duration_s=duration_s)
+    return replace(scenario, duration_s=duration_s).with_value("command", "metrics_after_s", 0.0)
 
 
 def _threads() -> int:

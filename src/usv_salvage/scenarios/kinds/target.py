@@ -160,8 +160,7 @@ def read_guidance(scenario: Scenario) -> tuple[str, dict[str, Any]]:
 
 def read_summary_settings(scenario: Scenario) -> float:
     sec = scenario.section("summary")
-    window = sec.number("capture_window_s", 10.0, min_value=0.0, max_value=scenario.duration_s,
-                        why="duration_s")
+    window = sec.number("capture_window_s", 10.0, min_value=0.0)
     sec.finish()
     return window
 
