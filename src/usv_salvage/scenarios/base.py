@@ -228,8 +228,9 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
 def run_size(scenario: Scenario) -> dict[str, float]:
     """What a run of the scenario costs: control periods, RK4 sub-steps, result bytes."""
     dt = scenario.dt_control_s
-    steps = int(round(scenario.duration_s / dt))
-    per = max(1, int(math.ceil(dt / scenario.plant_substep_s - 1e-9)))
+    steps = int(round(min(scenario.duration_s / dt, 1e18)))
+    # min(): a 5e-324 s sub-step would otherwise be an infinite count (refused all the same).
+    per = max(1, int(math.ceil(min(dt / scenario.plant_substep_s, 1e18) - 1e-9)))
     return {"control_steps": steps, "substeps_per_step": per, "substeps": steps * per,
             "result_bytes": steps * RESULT_BYTES_PER_STEP}
 
