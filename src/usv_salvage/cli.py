@@ -6,6 +6,7 @@ import argparse
 import importlib
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -55,17 +56,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Exit codes: 0 done, 1 done but something did not hold (a failed experiment, a replay
-    that differs, runs lost to a dead worker), 2 a bad input (file, field, option; one line on
-    stderr naming it), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM)."""
-    parser = build_parser()
+def run_guarded(func: Callable[[], Any]) -> int:
+    """Run a command the way the CLI does. Exit codes: 0 done, 1 done but something did not
+    hold (a failed experiment, a replay that differs, runs lost to a dead worker), 2 a bad input
+    (file, field, option; one line on stderr naming it), 130 interrupted (Ctrl-C), 143
+    terminated (SIGTERM)."""
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:   # --help, or a bad option (argparse printed it, naming the option)
-        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
-    try:
-        return int(args.func(args) or 0)
+        return int(func() or 0)
     except UsvSalvageError as exc:
         code = int(getattr(exc, "exit_code", 2))
         sys.stderr.write(f"usv-salvage: {'error: ' if code == 2 else ''}{exc}\n")
@@ -78,6 +75,16 @@ def main(argv: list[str] | None = None) -> int:
         # A campaign says how many runs it saved (campaign.engine.CampaignInterrupted).
         sys.stderr.write(f"\rusv-salvage: {exc or 'interrupted'}\n")
         return int(getattr(exc, "exit_code", 130))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The CLI (see `run_guarded` for the exit codes)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:   # --help, or a bad option (argparse printed it, naming the option)
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
+    return run_guarded(lambda: args.func(args))
 
 
 if __name__ == "__main__":  # pragma: no cover
