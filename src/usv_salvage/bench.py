@@ -1,5 +1,12 @@
 """`usv-salvage bench`: speed and memory figures measured on this machine.
 
+Cold start (`cold_start_latency`): a fresh Python process with an empty NUMBA_CACHE_DIR builds the
+mission's `SalvageController` (construction compiles every kernel `update` can reach, see
+salvage/warmup.py) and flies the 4,000-cycle mission through `update`, timing every call; then,
+in the same process and as the reference measured beside it, a second controller flies the same
+mission warm. Reported: start-up and construction seconds, max / p99 / median `update` latency
+cold and warm. The garbage collector stays on (a boat's loop has it too).
+
 Every latency excludes compilation: each measured run is preceded by a warm-up run (which also
 loads or fills Numba's on-disk cache) whose wall time is reported separately as `*_warmup_s`.
 Control-cycle latency is the wall time of one call of the closed-loop system's `step` (guidance
@@ -98,6 +105,85 @@ def controller_state_bytes() -> dict[str, Any]:
     return {"controller_state_bytes": int(peak)}
 
 
+def _fly_mission(scenario: Any) -> np.ndarray:
+    """The scenario's controller through its whole run via `update` (the real-boat API) against
+    the scenario's plant; wall time of each update call in ns."""
+    from usv_salvage.model import actuate_propeller
+    from usv_salvage.scenarios.base import KIND_HANDLERS
+    from usv_salvage.scenarios.kinds.target import build_controller
+    from usv_salvage.types import VesselState
+
+    ctrl = build_controller(scenario)
+    env = KIND_HANDLERS[scenario.kind].environment(scenario)
+    rng = np.random.default_rng(0)
+    p, dt = scenario.vessel.as_array(), scenario.dt_control_s
+    x = scenario.initial_state.as_array()
+    n_l = n_r = 0.0
+    n = int(round(scenario.duration_s / dt))
+    times = np.empty(n, dtype=np.int64)
+    for k in range(n):
+        t = k * dt
+        seen = env.observe_target(t, x[0], x[1], rng)
+        b, r = seen if seen is not None else (None, None)
+        nav = VesselState.from_array(x)
+        t0 = time.perf_counter_ns()
+        out = ctrl.update(t, nav, b, r)
+        times[k] = time.perf_counter_ns() - t0
+        n_l = actuate_propeller(out.propellers.n_left_rps, n_l, p, dt)
+        n_r = actuate_propeller(out.propellers.n_right_rps, n_r, p, dt)
+        x = scenario.plant.advance(x, n_l, n_r, dt, env, p)
+    return times
+
+
+def _latency(times_ns: np.ndarray) -> dict[str, float]:
+    ms = times_ns.astype(float) / 1e6
+    return {"max_ms": float(ms.max()), "p99_ms": float(np.percentile(ms, 99)),
+            "median_us": float(np.median(ms) * 1e3), "cycles": int(ms.size)}
+
+
+def cold_start_child(scenario_name: str = "mission") -> dict[str, Any]:
+    """What the fresh process of `cold_start_latency` measures (prints one JSON line)."""
+    import json
+    import sys
+
+    t0 = time.perf_counter()
+    from usv_salvage.scenarios import load_scenario
+    from usv_salvage.scenarios.kinds.target import build_controller
+
+    scenario = load_scenario(scenario_name)
+    t1 = time.perf_counter()
+    build_controller(scenario)               # the construction: compiles everything
+    t2 = time.perf_counter()
+    cold = _latency(_fly_mission(scenario))  # a new controller (warm-up done) flies it cold
+    warm = _latency(_fly_mission(scenario))  # the reference, same process
+    out = {"import_and_load_s": t1 - t0, "construction_s": t2 - t1, "cold": cold, "warm": warm,
+           "scenario": scenario_name}
+    sys.stdout.write(json.dumps(out) + "\n")
+    return out
+
+
+def cold_start_latency(scenario_name: str = "mission") -> dict[str, Any]:
+    """Run `cold_start_child` in a fresh interpreter with an empty NUMBA_CACHE_DIR."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    with tempfile.TemporaryDirectory(prefix="usv-salvage-cold-") as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-c", "from usv_salvage.bench import cold_start_child; "
+             f"cold_start_child({scenario_name!r})"], env=env, capture_output=True, text=True,
+            timeout=1800)
+        wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"cold-start measurement failed: {proc.stderr[-2000:]}")
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    res["process_wall_s"] = wall
+    return res
+
+
 def reproduce_wall(out_dir: Path | None = None) -> dict[str, Any]:
     """Wall time of `reproduce` twice: the first may include compilation, the second does not."""
     from usv_salvage.report import reproduce
@@ -114,7 +200,8 @@ def reproduce_wall(out_dir: Path | None = None) -> dict[str, Any]:
             "reproduce_failed": res["failed_experiments"]}
 
 
-def run_bench(include_reproduce: bool = True, progress=None) -> dict[str, Any]:
+def run_bench(include_reproduce: bool = True, progress=None, cold_start_only: bool = False
+              ) -> dict[str, Any]:
     from usv_salvage.batch.throughput import measure_batch_throughput, measure_sim_throughput
 
     def say(msg: str) -> None:
@@ -122,6 +209,16 @@ def run_bench(include_reproduce: bool = True, progress=None) -> dict[str, Any]:
             progress(msg)
 
     out: dict[str, Any] = {}
+    say("cold start: fresh process, empty Numba cache, 4,000-cycle mission through update")
+    cold = cold_start_latency("mission")
+    out.update(cold_construction_s=cold["construction_s"],
+               cold_startup_s=cold["import_and_load_s"] + cold["construction_s"],
+               cold_update_max_ms=cold["cold"]["max_ms"], cold_update_p99_ms=cold["cold"]["p99_ms"],
+               cold_update_median_us=cold["cold"]["median_us"], cold_cycles=cold["cold"]["cycles"],
+               warm_update_max_ms=cold["warm"]["max_ms"], warm_update_p99_ms=cold["warm"]["p99_ms"],
+               warm_update_median_us=cold["warm"]["median_us"])
+    if cold_start_only:
+        return out
     say("PLOS control cycle (path-dubins)")
     plos = control_cycle_latency("path-dubins", "plos")
     out.update(plos_cycle_median_us=plos["median_us"], plos_cycle_p99_us=plos["p99_us"],
@@ -156,6 +253,12 @@ def format_table(res: dict[str, Any]) -> str:
         return "n/a" if v is None else fmt.format(v)
 
     rows = [
+        ("start-up, empty Numba cache (imports + construction)", f("cold_startup_s") + " s", ""),
+        ("  of which SalvageController construction", f("cold_construction_s") + " s", ""),
+        ("STT update, empty cache: max over 4,000 cycles", f("cold_update_max_ms", "{:,.2f}") + " ms", ""),
+        ("STT update, empty cache: p99", f("cold_update_p99_ms", "{:,.3f}") + " ms", ""),
+        ("STT update, warm (reference, same run): max", f("warm_update_max_ms", "{:,.2f}") + " ms", ""),
+        ("STT update, warm (reference, same run): p99", f("warm_update_p99_ms", "{:,.3f}") + " ms", ""),
         ("PLOS control cycle, median", f("plos_cycle_median_us") + " us", "8,500 us"),
         ("PLOS control cycle, p99", f("plos_cycle_p99_us") + " us", ""),
         ("LOS control cycle, median", f("los_cycle_median_us") + " us", ""),

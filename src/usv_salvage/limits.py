@@ -16,7 +16,8 @@ The boat's bounds (`StateLimits.for_vessel`, from `usv_salvage.vessels.capabilit
 any model kind): speeds over ground |u|, |v|, |(u, v)| <= 2 U (U = the top speed through calm
 water at full thrust, ahead or astern: the boat at full speed plus a current as fast, the largest
 current a scenario accepts); yaw rate |r| <= 3 R (R = the steady spin rate in place at full
-differential thrust: the boat's own turn plus waves and gusts); each capped at an absolute ceiling (100 m/s, 20 rad/s) for a vessel whose
+differential thrust: the boat's own turn plus waves and gusts); each capped at an absolute
+ceiling (100 m/s, 20 rad/s) for a vessel whose
 model has no damping and so no finite top speed or spin rate.
 """
 
@@ -88,6 +89,14 @@ class StateLimits:
                    speed_mps=min(SPEED_MARGIN * top_speed_mps(vessel), SPEED_CEILING_MPS),
                    yaw_rate_radps=min(YAW_RATE_MARGIN * turn_rate_in_place_radps(vessel),
                                       YAW_RATE_CEILING_RADPS))
+
+    def within(self, x_m: float, y_m: float, psi_rad: float, u_mps: float, v_mps: float,
+               r_radps: float) -> bool:
+        """Every field within its bound (the fast path; `violation` says which one is not)."""
+        pos, spd = self.position_m, self.speed_mps
+        return (abs(x_m) <= pos and abs(y_m) <= pos and abs(psi_rad) <= self.angle_rad
+                and abs(u_mps) <= spd and abs(v_mps) <= spd and abs(r_radps) <= self.yaw_rate_radps
+                and u_mps * u_mps + v_mps * v_mps <= spd * spd)
 
     def bound(self, name: str) -> tuple[float, str]:
         """(limit on |value|, what it is) of a state field."""

@@ -438,8 +438,10 @@ def _check_finite_output(out: ControlOutput, n_max_rps: float) -> None:
             raise RuntimeError(f"SalvageController produced a propeller command beyond n_max = "
                                f"{n_max_rps}: {out.propellers}")
     values = [out.propellers.n_left_rps, out.propellers.n_right_rps, out.psi_d_rad, out.u_d_mps]
-    values += list(out.diagnostics.values())
-    if not all(math.isfinite(v) for v in values):
+    values += out.diagnostics.values()
+    # A NaN or an infinity makes the sum non-finite (one C loop); only then look closer (a sum of
+    # finite values can overflow too).
+    if not math.isfinite(sum(values)) and not all(math.isfinite(v) for v in values):
         bad = {k: v for k, v in out.diagnostics.items() if not math.isfinite(v)}
         raise FloatingPointError(f"SalvageController produced a non-finite output: {out.propellers}, "
                                  f"psi_d={out.psi_d_rad}, u_d={out.u_d_mps}, diagnostics {bad}")

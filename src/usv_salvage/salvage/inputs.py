@@ -84,6 +84,9 @@ def check_navigation(nav: Any, limits: InputLimits) -> VesselState:
     """Own navigation (anything with x_m, y_m, psi_rad, u_mps, v_mps, r_radps) as a VesselState;
     MeasurementError naming `nav.<field>` if a field is missing, not a real number, not finite
     or outside its plausibility bound."""
+    if type(nav) is VesselState and limits.state.within(nav.x_m, nav.y_m, nav.psi_rad, nav.u_mps,
+                                                        nav.v_mps, nav.r_radps):
+        return nav     # finite floats by construction, within every bound: nothing to convert
     values = {}
     for name in NAV_FIELDS:
         try:
@@ -103,9 +106,7 @@ def check_navigation(nav: Any, limits: InputLimits) -> VesselState:
     problem = limits.state.speed_violation(values["u_mps"], values["v_mps"])
     if problem is not None:
         raise MeasurementError("nav.u_mps", (values["u_mps"], values["v_mps"]), problem)
-    if type(nav) is VesselState:
-        return nav
-    return VesselState(**values)
+    return nav if type(nav) is VesselState else VesselState(**values)
 
 
 @dataclass(frozen=True)
