@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/reproduce
 
-.PHONY: demo test lint venv .venv clean bench
+.PHONY: demo test lint venv .venv clean bench fuzz
 
 # `make .venv` (or `make venv`) only sets up the virtual environment.
 .venv venv: $(STAMP)
@@ -20,14 +20,21 @@ demo: $(STAMP)
 	$(BIN)/usv-salvage reproduce --out $(OUT)
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests
+	$(BIN)/ruff check src tests scripts
 	$(BIN)/python -m pytest -n 2 tests
 
 bench: $(STAMP)
 	$(BIN)/usv-salvage bench
 
+# 100,000 random good and bad inputs through SalvageController.update; prints the counts and
+# fails unless every count that must be 0 is 0 (outside the test suite: ~2-4 min).
+FUZZ_CALLS ?= 100000
+fuzz: $(STAMP)
+	$(BIN)/python scripts/fuzz_controller.py --calls $(FUZZ_CALLS) --seed 0
+	$(BIN)/python scripts/fuzz_controller.py --calls 20000 --seed 1 --vessel small-boat
+
 lint: $(STAMP)
-	$(BIN)/ruff check src tests
+	$(BIN)/ruff check src tests scripts
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -36,10 +36,10 @@ from fractions import Fraction
 import numpy as np
 
 from usv_salvage import _jit
+from usv_salvage.boat import load_boat
 from usv_salvage.errors import MeasurementError
 from usv_salvage.limits import StateLimits
 from usv_salvage.model import actuate_propeller, advance_state
-from usv_salvage.params import vessel_preset
 from usv_salvage.salvage import SalvageController, SalvageParams
 from usv_salvage.types import VesselState, real_value
 
@@ -65,12 +65,15 @@ class Raises:
 
 class Fuzzer:
     def __init__(self, vessel_name: str, seed: int) -> None:
-        self.vessel = vessel_preset(vessel_name)
+        # The boat preset: its vessel, gains and [salvage] settings (workspace radius).
+        cfg = load_boat(vessel_name)
+        self.vessel, self.gains, self.salvage = cfg.vessel, cfg.gains, dict(cfg.salvage)
         self.p = self.vessel.as_array()
         self.lim = StateLimits.for_vessel(self.vessel)
         self.rng = np.random.default_rng(seed)
         self.counts: Counter[str] = Counter()
         self.other: Counter[str] = Counter()
+        self.phases: Counter[str] = Counter()
         self.examples: dict[str, str] = {}
 
     # --- bad values -------------------------------------------------------------------------
@@ -228,6 +231,7 @@ class Fuzzer:
                 self.counts["bad_input_accepted"] += 1
                 self.examples.setdefault("bad_input_accepted", bad_reason)
             self.counts["accepted"] += 1
+            self.phases[out.phase] += 1
             self.check_output(out, n_max)
             if obs_bad and out.diagnostics["obs_rejected"] != 1.0:
                 self.counts["bad_observation_fused"] += 1
@@ -283,16 +287,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     fz = Fuzzer(args.vessel, args.seed)
     t0 = time.perf_counter()
-    SalvageController(fz.vessel, SalvageParams())          # construction warms up (compiles)
+    SalvageController(fz.vessel, SalvageParams(**fz.salvage), fz.gains)   # warms up (compiles)
     construct_s = time.perf_counter() - t0
     before = _jit.compiled_signatures()
     instances = broken = 0
     t0 = time.perf_counter()
     while fz.counts["calls"] < args.calls:
         rapid = fz.rng.random() < 0.8
-        ctrl = SalvageController(fz.vessel, SalvageParams(rapid_approach_enabled=rapid,
-                                                          water_velocity_model="target_drift"
-                                                          if fz.rng.random() < 0.7 else "none"))
+        water = "target_drift" if fz.rng.random() < 0.7 else "none"
+        ctrl = SalvageController(fz.vessel, SalvageParams(**{**fz.salvage, "rapid_approach_enabled": rapid,
+                                                             "water_velocity_model": water}), fz.gains)
         instances += 1
         fz.episode(ctrl, min(args.episode, args.calls - fz.counts["calls"]))
         broken += not fz.probe(ctrl)
@@ -311,6 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         "bad_observation_fused": fz.counts["bad_observation_fused"],
         "kernels_compiled_in_update": sum(compiled.values()), "compiled": compiled,
         "plant_restarts": fz.counts["plant_restarts"],
+        "accepted_calls_by_phase": dict(fz.phases),
         "construction_s": construct_s, "wall_s": wall, "examples": fz.examples,
         "seed": args.seed, "vessel": args.vessel,
     }
