@@ -289,3 +289,20 @@ def test_a_scenario_field_is_accepted_and_runs_or_refused_naming_it(tmp_path, ca
     for value in run.summary.values():
         if isinstance(value, float):
             assert math.isfinite(value)
+
+
+@pytest.mark.parametrize("name", ["target-stationary", "mission", "controller-1ms", "path-dubins"])
+@pytest.mark.parametrize("periods", [1, 2])
+def test_a_run_of_one_or_two_periods_summarises(tmp_path, capsys, name, periods):
+    """Issue 10: duration_s = 1e-9, or dt_control_s = 50 with duration_s = 5, raised IndexError
+    in target_summary; the shortest runs now either are refused (above) or summarise."""
+    text = set_field(text_of(name), "duration_s", str(0.1 * periods))
+    if name == "controller-1ms":
+        text = set_field(text, "metrics_after_s", "0.0")
+    path = tmp_path / "short.toml"
+    path.write_text(text)
+    code = main(["run", str(path), "--out", str(tmp_path / "o"), "--json", "--no-plot"])
+    out = capsys.readouterr().out
+    assert code == 0
+    summary = json.loads(out)
+    assert summary["duration_s"] == pytest.approx(0.1 * periods)
