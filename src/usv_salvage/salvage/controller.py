@@ -425,9 +425,10 @@ def _guidance_diagnostics(diag: Mapping[str, float]) -> dict[str, float]:
     """The path follower's diagnostics, passed through. PLOS reports a prediction that left the
     finite numbers as an infinite `predicted_cost` (by design: it then keeps a bounded drift
     angle, the command stays finite); such values are left out and counted in
-    `guidance_nonfinite`, so that every value `update` returns is finite."""
+    `guidance_nonfinite` (present only then), so that every value `update` returns is finite."""
     out = {k: v for k, v in diag.items() if math.isfinite(v)}
-    out["guidance_nonfinite"] = float(len(diag) - len(out))
+    if len(out) != len(diag):
+        out["guidance_nonfinite"] = float(len(diag) - len(out))
     return out
 
 
