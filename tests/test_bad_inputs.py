@@ -121,8 +121,13 @@ SCENARIO_CASES = [
 ]
 
 
-@pytest.mark.parametrize(("text", "field", "expected"), [c[1:] for c in SCENARIO_CASES],
-                         ids=[c[0] for c in SCENARIO_CASES])
+def table_cases(table):
+    """Parametrize over a table of (id, text, field named, a word of what was expected)."""
+    return pytest.mark.parametrize(("text", "field", "expected"), [c[1:] for c in table],
+                                   ids=[c[0] for c in table])
+
+
+@table_cases(SCENARIO_CASES)
 def test_bad_scenario_fields_exit_2_naming_file_and_field(tmp_path, capsys, text, field, expected):
     path = tmp_path / "bad.toml"
     path.write_text(text)
@@ -186,8 +191,7 @@ RANGE_CASES = [
 ]
 
 
-@pytest.mark.parametrize(("text", "field", "expected"), [c[1:] for c in RANGE_CASES],
-                         ids=[c[0] for c in RANGE_CASES])
+@table_cases(RANGE_CASES)
 def test_bad_ranges_are_blamed_on_the_ranges_file(tmp_path, capsys, text, field, expected):
     path = tmp_path / "ranges.toml"
     path.write_text(text)
