@@ -131,8 +131,9 @@ class SalvageController:
         accel = pr.speed_slew_fraction * max_thrust_accel_mps2(vessel)
         self.slew = SpeedSlew(accel, accel)
         self.reset()
-        if warm_up:
-            self.warm_up()
+        # Seconds the construction spent compiling / loading kernels (0.0 once done in this
+        # process); also logged at INFO on the "usv_salvage.salvage" logger.
+        self.warm_up_s = self.warm_up() if warm_up else 0.0
 
     def warm_up(self) -> float:
         """Compile (or load from the cache) every kernel `update` can reach, by running throwaway

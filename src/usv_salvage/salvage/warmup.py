@@ -19,6 +19,7 @@ over missions and fuzzed inputs it did not see.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import replace
@@ -53,7 +54,11 @@ def warm_up_controller(ctrl: Any) -> float:
         except Exception:  # noqa: BLE001 - best effort: a warm-up must never break construction
             continue
     _DONE.add(key)
-    return time.perf_counter() - t0
+    seconds = time.perf_counter() - t0
+    logging.getLogger("usv_salvage.salvage").info(
+        "SalvageController warm-up (%s, %s): every kernel update can reach compiled or loaded in "
+        "%.1f s", key[0], key[1], seconds)
+    return seconds
 
 
 def _fly(ctrl: Any, params: Any, target_xy: tuple[float, float], target_v: tuple[float, float],
