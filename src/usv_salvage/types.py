@@ -14,8 +14,8 @@ from usv_salvage.errors import StateError
 
 def real_value(value: Any) -> float | None:
     """`float(value)` for a real number (int, float, numpy integer or floating, a 0-d numeric
-    array, Fraction, any `numbers.Real`; not bool), else None. NaN and infinities come back as floats (the caller
-    decides about them); an int too large for a float is None."""
+    array, Fraction, any `numbers.Real`; not bool), else None. NaN and infinities come back as
+    floats (the caller decides about them); an int too large for a float is None."""
     if type(value) is float:      # the common case first: this runs several times per period
         return value
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu":
