@@ -33,7 +33,13 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from usv_salvage.boat import preset_gains, read_vessel_mapping
-from usv_salvage.errors import DivergenceError, ParameterError, ScenarioError, read_toml_file
+from usv_salvage.errors import (
+    DivergenceError,
+    MeasurementError,
+    ParameterError,
+    ScenarioError,
+    read_toml_file,
+)
 from usv_salvage.limits import (
     ANGLE_LIMIT_RAD,
     MAX_CONTROL_PERIOD_S,
@@ -346,6 +352,10 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
         raise ScenarioError(scenario.source, "<run>", f"the simulation diverged ({exc}): the vessel "
                             "model cannot be integrated at these speeds and this plant_substep_s; "
                             "check the initial state, the current and the commands") from None
+    except MeasurementError as exc:   # the simulated boat left the states the controller accepts
+        raise ScenarioError(scenario.source, "<run>", f"the simulated vessel left its plausible "
+                            f"states ({exc}); check the initial state, the current and the "
+                            "commands") from None
     summary = {"scenario": scenario.name, "kind": scenario.kind}
     summary.update(handler.summarize(scenario, result))
     result.meta["summary"] = summary
