@@ -4,8 +4,10 @@ Cold start (`cold_start_latency`): a fresh Python process with an empty NUMBA_CA
 mission's `SalvageController` (construction compiles every kernel `update` can reach, see
 salvage/warmup.py) and flies the 4,000-cycle mission through `update`, timing every call; then,
 in the same process and as the reference measured beside it, a second controller flies the same
-mission warm. Reported: start-up and construction seconds, max / p99 / median `update` latency
-cold and warm. The garbage collector stays on (a boat's loop has it too).
+mission warm; then a fixed pure-Python loop is timed as often, the machine's own jitter (on a
+loaded machine its p99 is far above its median, and so is every latency beside it). Reported:
+start-up and construction seconds, max / p99 / median `update` latency cold and warm, the
+loop's median / p99 / max. The garbage collector stays on (a boat's loop has it too).
 
 Every latency excludes compilation: each measured run is preceded by a warm-up run (which also
 loads or fills Numba's on-disk cache) whose wall time is reported separately as `*_warmup_s`.
@@ -141,6 +143,20 @@ def _latency(times_ns: np.ndarray) -> dict[str, float]:
             "median_us": float(np.median(ms) * 1e3), "cycles": int(ms.size)}
 
 
+def _fixed_work_latency(cycles: int = 4000, iterations: int = 6000) -> dict[str, float]:
+    """The machine's own jitter: the same pure-Python loop (about the median `update` cost)
+    timed `cycles` times. On an idle machine its p99 is close to its median; when it is not,
+    the latency figures beside it say more about the machine's load than about the code."""
+    times = np.empty(cycles, dtype=np.int64)
+    for k in range(cycles):
+        t0 = time.perf_counter_ns()
+        acc = 0.0
+        for i in range(iterations):
+            acc += i * 0.5
+        times[k] = time.perf_counter_ns() - t0
+    return _latency(times)
+
+
 def cold_start_child(scenario_name: str = "mission") -> dict[str, Any]:
     """What the fresh process of `cold_start_latency` measures (prints one JSON line)."""
     import json
@@ -157,7 +173,7 @@ def cold_start_child(scenario_name: str = "mission") -> dict[str, Any]:
     cold = _latency(_fly_mission(scenario))  # a new controller (warm-up done) flies it cold
     warm = _latency(_fly_mission(scenario))  # the reference, same process
     out = {"import_and_load_s": t1 - t0, "construction_s": t2 - t1, "cold": cold, "warm": warm,
-           "scenario": scenario_name}
+           "fixed_work": _fixed_work_latency(), "scenario": scenario_name}
     sys.stdout.write(json.dumps(out) + "\n")
     return out
 
@@ -216,7 +232,9 @@ def run_bench(include_reproduce: bool = True, progress=None, cold_start_only: bo
                cold_update_max_ms=cold["cold"]["max_ms"], cold_update_p99_ms=cold["cold"]["p99_ms"],
                cold_update_median_us=cold["cold"]["median_us"], cold_cycles=cold["cold"]["cycles"],
                warm_update_max_ms=cold["warm"]["max_ms"], warm_update_p99_ms=cold["warm"]["p99_ms"],
-               warm_update_median_us=cold["warm"]["median_us"])
+               warm_update_median_us=cold["warm"]["median_us"],
+               fixed_work_median_us=cold["fixed_work"]["median_us"],
+               fixed_work_p99_ms=cold["fixed_work"]["p99_ms"], fixed_work_max_ms=cold["fixed_work"]["max_ms"])
     if cold_start_only:
         return out
     say("PLOS control cycle (path-dubins)")
@@ -259,6 +277,11 @@ def format_table(res: dict[str, Any]) -> str:
         ("STT update, empty cache: p99", f("cold_update_p99_ms", "{:,.3f}") + " ms", ""),
         ("STT update, warm (reference, same run): max", f("warm_update_max_ms", "{:,.2f}") + " ms", ""),
         ("STT update, warm (reference, same run): p99", f("warm_update_p99_ms", "{:,.3f}") + " ms", ""),
+        ("STT update, median cold / warm", f("cold_update_median_us", "{:,.0f}") + " / "
+         + f("warm_update_median_us", "{:,.0f}") + " us", ""),
+        ("machine jitter: fixed Python loop, median", f("fixed_work_median_us", "{:,.0f}") + " us", ""),
+        ("machine jitter: fixed Python loop, p99 / max", f("fixed_work_p99_ms", "{:,.2f}") + " / "
+         + f("fixed_work_max_ms", "{:,.2f}") + " ms", ""),
         ("PLOS control cycle, median", f("plos_cycle_median_us") + " us", "8,500 us"),
         ("PLOS control cycle, p99", f("plos_cycle_p99_us") + " us", ""),
         ("LOS control cycle, median", f("los_cycle_median_us") + " us", ""),
