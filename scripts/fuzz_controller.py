@@ -8,8 +8,9 @@ drifting target (so every phase is visited) and, at random, replaces what it is 
 input: NaN, infinities, values past the plausibility bounds, huge integers, strings, bools, None,
 objects without the fields or whose fields raise, float32 / numpy integers / Fractions (which are
 *good*), repeated, backwards, stalled and 5e-324 s time stamps, bad explicit dt_s and bearing
-frames. Own-state values drawn anywhere inside the bounds (a position 9e6 m away, 40 m/s, 8 rad/s)
-are good inputs too and must be handled.
+frames, perception blackouts of 5-25 s (so TARGET_LOST is visited). Own-state values drawn
+anywhere inside the bounds (a position 9e6 m away, 40 m/s, 8 rad/s) are good inputs too and must
+be handled.
 
 Counted, and the "must" of issue 10:
 - exceptions other than MeasurementError (must be 0), by type;
@@ -122,6 +123,7 @@ class Fuzzer:
         t = r.uniform(-1e4, 1e4) if r.random() < 0.3 else 0.0
         dt = ctrl.params.nominal_dt_s
         made = 0
+        blackout = 0          # calls left of a perception blackout (longer than lost_timeout_s)
         for _ in range(calls):
             t_call = t + dt
             kwargs: dict = {}
@@ -180,6 +182,11 @@ class Fuzzer:
             b = math.atan2(yt - state[1], xt - state[0])
             rg = math.hypot(xt - state[0], yt - state[1])
             w = r.random()
+            if blackout == 0 and r.random() < 0.002:
+                blackout = int(r.integers(50, 250))
+            if blackout:
+                blackout -= 1
+                w = 0.0
             obs_bad = 0.05 <= w < 0.12
             if w < 0.05:
                 obs = (None, None)
