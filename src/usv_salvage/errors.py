@@ -63,3 +63,26 @@ def read_toml_file(path: Any, source: str | None = None) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(source, "<file>", f"not valid TOML: {exc}") from None
+
+
+class DataError(UsvSalvageError, ValueError):
+    """A data file (e.g. a trial log) holds a bad value: which file, column and row, and what was
+    expected. `row` counts data rows from 1 (the header is line 1 of the file, row 1 is line 2)."""
+
+    def __init__(self, source: str, column: str, row: int | None, problem: str) -> None:
+        self.source = source
+        self.column = column
+        self.row = row
+        self.problem = problem
+        where = f", row {row} (line {row + 1})" if row is not None else ""
+        col = f", column '{column}'" if column else ""
+        super().__init__(f"{source}{col}{where}: {problem}")
+
+
+class IdentificationError(UsvSalvageError):
+    """A log cannot identify the model: `unidentified` maps each parameter that cannot be
+    determined to the manoeuvre of the trial plan that would determine it."""
+
+    def __init__(self, message: str, unidentified: dict[str, str] | None = None) -> None:
+        self.unidentified = dict(unidentified or {})
+        super().__init__(message)

@@ -38,12 +38,14 @@ MISSION_INPUT_KEYS = (
 MISSION_OUTCOME_KEYS = ("captured", "time_to_capture_s", "first_capture_s", "final_distance_m",
                         "min_distance_m", "hull_overlap", "cross_track_max_m", "phase_final")
 
-_SCENARIO_CACHE: dict[tuple[str, float | None], Any] = {}
+_SCENARIO_CACHE: dict[tuple[str, float | None, str | None], Any] = {}
+_PLANT_CACHE: dict[tuple[str, tuple], Any] = {}
 
 
-def _base_scenario(name: str, duration_s: float | None):
-    """Load (once per process: a worker keeps it for all its runs) and apply the duration."""
-    key = (name, duration_s)
+def _base_scenario(name: str, duration_s: float | None, boat: str | None = None):
+    """Load (once per process: a worker keeps it for all its runs), apply the duration, and put
+    it on `boat` (a preset, an `onboard` directory or a boat.toml) when given."""
+    key = (name, duration_s, boat)
     sc = _SCENARIO_CACHE.get(key)
     if sc is None:
         from usv_salvage.scenarios import load_scenario
@@ -51,8 +53,24 @@ def _base_scenario(name: str, duration_s: float | None):
         sc = load_scenario(name)
         if duration_s is not None:
             sc = replace(sc, duration_s=float(duration_s))
+        if boat is not None:
+            sc = sc.with_boat(boat)
         _SCENARIO_CACHE[key] = sc
     return sc
+
+
+def _plant(spec: str | None, args: tuple):
+    """The run's plant: None (the scenario's own vessel model) or a user's, built once per process
+    from "MODULE:CALLABLE" and its arguments (sim.load_plant) and reset by every run."""
+    if spec is None:
+        return None
+    key = (spec, tuple(args))
+    plant = _PLANT_CACHE.get(key)
+    if plant is None:
+        from usv_salvage.sim import load_plant
+
+        plant = _PLANT_CACHE[key] = load_plant(spec, args)
+    return plant
 
 
 def _validate(sc) -> None:
@@ -84,17 +102,30 @@ class MissionRun:
     success_key = "captured"
 
     def __init__(self, scenario: str = "mission", duration_s: float | None = None,
-                 drift_with_current: bool = False) -> None:
+                 drift_with_current: bool = False, boat: str | None = None,
+                 plant: str | None = None, plant_args: tuple | list = ()) -> None:
+        """boat: run on this boat (`Scenario.with_boat`). plant: "MODULE:CALLABLE" building the
+        plant the controller meets (any `sim.Plant`, e.g. a user's own simulator); default the
+        scenario's vessel model. Both are strings so the run function can be stored and rebuilt."""
         self.scenario = scenario
         self.duration_s = duration_s
         self.drift_with_current = bool(drift_with_current)
+        self.boat = None if boat is None else str(boat)
+        self.plant = plant
+        self.plant_args = tuple(plant_args)
 
     def config(self) -> dict[str, Any]:
-        return {"scenario": self.scenario, "duration_s": self.duration_s,
-                "drift_with_current": self.drift_with_current}
+        out: dict[str, Any] = {"scenario": self.scenario, "duration_s": self.duration_s,
+                               "drift_with_current": self.drift_with_current}
+        if self.boat is not None:
+            out["boat"] = self.boat
+        if self.plant is not None:
+            out.update(plant=self.plant, plant_args=list(self.plant_args))
+        return out
 
     def check_ranges(self, ranges) -> None:
-        sc = _base_scenario(self.scenario, self.duration_s)
+        _plant(self.plant, self.plant_args)  # fails early on a bad plant spec
+        sc = _base_scenario(self.scenario, self.duration_s, self.boat)
         if sc.kind not in ("mission", "target"):
             raise ScenarioError(sc.source, "kind", f"MissionRun needs a mission or target scenario, "
                                 f"got kind {sc.kind!r}")
@@ -108,7 +139,7 @@ class MissionRun:
         the floating object; none when those inputs are absent). Without it, drift_* is the
         target's velocity over ground, independent of the current.
         """
-        sc = _apply_current_and_heading(_base_scenario(self.scenario, self.duration_s), sample)
+        sc = _apply_current_and_heading(_base_scenario(self.scenario, self.duration_s, self.boat), sample)
         x0, y0 = sc.initial_state.x_m, sc.initial_state.y_m
         target = dict(sc.sections.get("target", {}))
         if "target_distance_m" in sample or "target_bearing_rad" in sample:
@@ -148,7 +179,8 @@ class MissionRun:
     def __call__(self, sample: dict[str, float], seed: int) -> dict[str, Any]:
         from usv_salvage.scenarios import run_scenario
 
-        summary = run_scenario(self.variant(sample), rng_seed=seed).summary
+        summary = run_scenario(self.variant(sample), rng_seed=seed,
+                               plant=_plant(self.plant, self.plant_args)).summary
         out = {key: summary.get(key) for key in self.outcome_keys}
         out["captured"] = bool(out["captured"])
         out["hull_overlap"] = bool(out["hull_overlap"])
@@ -204,12 +236,16 @@ class ControllerRun:
         }
 
 
-def default_run_fn(ranges):
-    """The run function that fits the ranges' base scenario: mission/target or controller."""
+def default_run_fn(ranges, boat: str | None = None):
+    """The run function that fits the ranges' base scenario: mission/target or controller;
+    `boat` puts a mission on another boat (`montecarlo --boat`)."""
     sc = _base_scenario(ranges.scenario, ranges.duration_s)
     if sc.kind == "controller":
         if ranges.drift_with_current:
             raise ScenarioError(ranges.source, "target.drift_with_current",
                                 "a controller scenario has no target")
+        if boat is not None:
+            raise ScenarioError(ranges.source, "campaign.scenario",
+                                "--boat needs a mission or target scenario")
         return ControllerRun(ranges.scenario, ranges.duration_s)
-    return MissionRun(ranges.scenario, ranges.duration_s, ranges.drift_with_current)
+    return MissionRun(ranges.scenario, ranges.duration_s, ranges.drift_with_current, boat=boat)

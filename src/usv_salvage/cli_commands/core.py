@@ -22,6 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/NAME)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--gains", type=Path, default=None, help="gains file (as written by `tune`)")
+    p.add_argument("--boat", default=None, metavar="BOAT",
+                   help="run the scenario on this boat (a preset, an `onboard` directory or a "
+                   "boat.toml): its vessel, gains and [salvage] settings replace the scenario's")
     p.add_argument("--guidance", default=None, help="guidance law for path/mission scenarios")
     p.add_argument("--seed", type=int, default=None, help="seed for sensor noise, if any")
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
@@ -61,6 +64,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     from usv_salvage.scenarios import load_gains_file, run_scenario
 
     scenario = resolve_scenario(args.scenario)
+    if args.boat is not None:
+        from usv_salvage.scenarios.base import KIND_HANDLERS
+
+        scenario = scenario.with_boat(args.boat)
+        KIND_HANDLERS[scenario.kind].validate(scenario)
     if args.gains is not None:
         scenario = scenario.with_gains(load_gains_file(args.gains))
     if args.guidance is not None:

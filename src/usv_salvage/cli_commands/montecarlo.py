@@ -25,6 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run on Dask: a scheduler address (tcp://host:port), or 'local' for a "
                    "LocalCluster of --workers processes")
     p.add_argument("--ranges", type=Path, default=None, help="ranges file (TOML)")
+    p.add_argument("--boat", default=None, metavar="BOAT",
+                   help="run the missions on this boat (a preset, an `onboard` directory or a "
+                   "boat.toml): its vessel, gains and [salvage] settings replace the scenario's")
     p.add_argument("--out", type=Path, default=Path("out/montecarlo"), help="results folder")
     p.add_argument("--chunk-size", type=int, default=None, help="runs per task (default: auto)")
     p.add_argument("--replay", type=int, default=None, metavar="RUN_INDEX",
@@ -39,9 +42,18 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     from usv_salvage.campaign import replay, run_campaign
     from usv_salvage.cli import print_json
 
+    run_fn = None
+    if args.boat is not None:
+        from usv_salvage.boat import load_boat
+        from usv_salvage.campaign import load_ranges
+        from usv_salvage.campaign.runners import default_run_fn
+
+        load_boat(args.boat)  # a bad boat is an error here, not in every run
+        run_fn = default_run_fn(load_ranges(args.ranges), boat=args.boat)
     if args.replay is not None:
         source = args.out if (args.out / "campaign.json").exists() else args.seed
-        row = replay(source, args.replay, ranges=args.ranges if source == args.seed else None)
+        row = replay(source, args.replay, ranges=args.ranges if source == args.seed else None,
+                     run_fn=run_fn if source == args.seed else None)
         if args.json:
             print_json(row)
         else:
@@ -50,7 +62,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         return 0 if row.get("matches_stored", True) else 1
 
     result = run_campaign(
-        args.runs, seed=args.seed, out_dir=args.out, ranges=args.ranges, workers=args.workers,
+        args.runs, seed=args.seed, out_dir=args.out, ranges=args.ranges, run_fn=run_fn, workers=args.workers,
         scheduler=args.scheduler, chunk_size=args.chunk_size, progress=not args.json,
     )
     summary = dict(result.summary)

@@ -16,7 +16,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "with `run --gains` or `[controller] gains_file`), history.csv, convergence.png, "
         "step_responses.png and summary.json.")
     p.add_argument("--scenario", "--config", dest="config", type=Path, default=None, metavar="FILE",
-                   help="tuning file (TOML; copy usv_salvage/data/tuning.toml, the default)")
+                   help="tuning file (TOML; copy usv_salvage/data/tuning.toml, the default, or the "
+                   "boat-relative data/tuning-boat.toml, the default with --boat)")
+    p.add_argument("--boat", default=None, metavar="BOAT",
+                   help="tune for this boat (a preset, an `onboard` directory or a boat.toml): its "
+                   "vessel replaces the file's [vessel]; a boat-relative study scales to it")
+    p.add_argument("--plant", default=None, metavar="MODULE:CALLABLE",
+                   help="tune against your own simulator: CALLABLE() returns an object with "
+                   "reset(state, propellers_rps) and step(t_s, n_left_cmd_rps, n_right_cmd_rps, "
+                   "dt_s, environment) (usv_salvage.sim.plant); default the vessel model itself")
     p.add_argument("--evaluations", type=int, default=None,
                    help="maximum number of evaluations (default: the file's, 60)")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the file's, 0)")
@@ -34,6 +42,16 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from usv_salvage.tuning import load_tuning_config, tune, write_study
 
     config = load_tuning_config(args.config)
+    if args.boat is not None or args.plant is not None:
+        from usv_salvage.boat import load_boat
+        from usv_salvage.tuning.config import boat_config_path
+
+        if args.boat is not None and args.config is None:
+            config = load_tuning_config(boat_config_path())
+        vessel = load_boat(args.boat).vessel if args.boat is not None else config.vessel
+        from usv_salvage.sim import load_plant
+
+        config = config.for_vessel(vessel, load_plant(args.plant) if args.plant else None)
     total = config.optimizer.evaluations if args.evaluations is None else args.evaluations
     with progress_bar(max(total, 0), "tune", disable=False) as bar:
         def progress(done: int, n_max: int, j_best: float) -> None:
@@ -58,6 +76,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     print(f"  tuned gains    : {result.j_best:10.3f}   (evaluation {result.best.index} of "
           f"{len(result.evaluations)}, seed {result.seed}, {result.wall_s:.1f} s; {result.stopped_reason})")
     print("  best gains     : " + ", ".join(f"{k} = {v:.4g}" for k, v in summary["best_gains"].items()))
+    for name, side in summary["gains_at_bounds"].items():
+        print(f"  note: {name} ended at its {side} bound; the optimum may lie beyond it (widen "
+              "[bounds] and tune again)")
     for key, path in paths.items():
         print(f"  {key:>15}: {path}")
     return 0
@@ -70,7 +91,7 @@ def _figures(result, out: Path) -> dict[str, Path]:
     from usv_salvage.tuning import simulate_manoeuvre
 
     cfg = result.config
-    runs = {label: simulate_manoeuvre(cfg.vessel, cfg.manoeuvre, g) for label, g in
+    runs = {label: simulate_manoeuvre(cfg.vessel, cfg.manoeuvre, g, cfg.plant) for label, g in
             (("starting gains", result.initial.gains), ("Table 1 gains", TABLE1_GAINS),
              ("tuned gains", result.best.gains))}
     return {

@@ -24,11 +24,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Protocol
 
-from usv_salvage.boat import preset_gains, read_vessel_mapping
+from usv_salvage.boat import BoatConfig, load_boat, preset_gains, read_vessel_mapping
 from usv_salvage.errors import ParameterError, ScenarioError, read_toml_file
 from usv_salvage.params import TABLE1_GAINS, ControllerGains
 from usv_salvage.scenarios.fields import Section
-from usv_salvage.sim import ControlSystem, Environment, SimResult, VesselPlant, simulate
+from usv_salvage.sim import ControlSystem, Environment, Plant, SimResult, VesselPlant, simulate
 from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
 from usv_salvage.types import VesselState
 from usv_salvage.vessels import Vessel
@@ -66,6 +66,16 @@ class Scenario:
 
     def with_gains(self, gains: ControllerGains) -> Scenario:
         return replace(self, gains=gains)
+
+    def with_boat(self, boat: str | Path | BoatConfig) -> Scenario:
+        """A copy on another boat (a preset name, an `onboard` directory, a boat.toml or a
+        BoatConfig): its vessel and gains, and its [salvage] settings over the scenario's own
+        (scenario-only keys such as the estimator table stay)."""
+        cfg = load_boat(boat)
+        sections = copy.deepcopy(self.sections)
+        if "salvage" in sections or self.kind in ("mission", "target"):
+            sections["salvage"] = {**sections.get("salvage", {}), **copy.deepcopy(cfg.salvage)}
+        return replace(self, vessel=cfg.vessel, gains=cfg.gains, sections=sections)
 
     @property
     def environment(self) -> Environment:
@@ -238,11 +248,14 @@ class ScenarioRun:
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None,
-                 rng_seed: int | None = None) -> ScenarioRun:
+                 rng_seed: int | None = None, plant: Plant | None = None) -> ScenarioRun:
     """Build the scenario's system and world, simulate, summarise.
 
     Randomness (sensor noise) comes from one generator seeded by `rng_seed`, or by the
-    scenario's own `seed` field when not given, so every run can be replayed exactly."""
+    scenario's own `seed` field when not given, so every run can be replayed exactly.
+    `plant`: what the system drives (any `sim.Plant`); default the scenario's own vessel model
+    (`scenario.plant`). The system is always built for `scenario.vessel`, the model the
+    controller knows; a different plant is the world it meets."""
     import numpy as np
 
     handler = KIND_HANDLERS[scenario.kind]
@@ -250,7 +263,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
     env = handler.environment(scenario)
     rng = np.random.default_rng(scenario.seed if rng_seed is None else rng_seed)
     result = simulate(
-        system, scenario.plant, scenario.initial_state, scenario.duration_s,
+        system, scenario.plant if plant is None else plant, scenario.initial_state, scenario.duration_s,
         scenario.dt_control_s, environment=env, rng=rng,
         meta={"scenario": scenario.name, "kind": scenario.kind, "vessel": scenario.vessel.name,
               "description": scenario.description},

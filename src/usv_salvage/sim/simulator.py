@@ -1,10 +1,12 @@
-"""The simulation loop: separate from the vessel model it integrates and the system it runs.
+"""The simulation loop: separate from the plant it drives and the system it runs.
 
 Each control period k (time t_k = k dt):
 1. the system observes the vessel (and, if there is one, the target as perception reports it);
 2. it returns propeller commands (ControlOutput);
-3. the actuator block saturates and rate-limits them (eqs. 30-31) from the previous actual speeds;
-4. the plant is integrated over [t_k, t_k + dt] with those speeds held, in RK4 sub-steps.
+3. the plant (`sim.plant.Plant`; the package's `VesselPlant`: the actuator block saturates,
+   lags and rate-limits the commands (eqs. 30-31) from the previous actual speeds, then the
+   vessel model is integrated over [t_k, t_k + dt] with those speeds held, in RK4 sub-steps)
+   returns the next state and the propeller speeds it applied.
 Row k of the result holds the state at t_k, what the system asked for at t_k and the propeller
 speeds actually applied over the period.
 """
@@ -19,11 +21,11 @@ from typing import Protocol
 import numpy as np
 
 from usv_salvage.errors import ParameterError
-from usv_salvage.model import DEFAULT_PLANT_SUBSTEP_S, actuate_propeller, advance_state
+from usv_salvage.model import DEFAULT_PLANT_SUBSTEP_S  # noqa: F401 - re-exported
 from usv_salvage.sim.environment import Environment
+from usv_salvage.sim.plant import Plant, VesselPlant, check_plant  # noqa: F401 - VesselPlant re-exported
 from usv_salvage.sim.result import SimResult
 from usv_salvage.types import ControlOutput, VesselState
-from usv_salvage.vessels import Vessel
 
 
 @dataclass(frozen=True)
@@ -48,32 +50,9 @@ class ControlSystem(Protocol):
     def step(self, obs: Observation, dt_s: float) -> ControlOutput: ...
 
 
-@dataclass(frozen=True)
-class VesselPlant:
-    """The vessel model plus its integrator settings (a const description; state lives outside)."""
-
-    vessel: Vessel
-    substep_s: float = DEFAULT_PLANT_SUBSTEP_S
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.substep_s) and self.substep_s > 0.0):
-            raise ParameterError("substep_s", self.substep_s, "a finite number > 0", "plant")
-
-    def substeps(self, dt_s: float) -> int:
-        return max(1, int(math.ceil(dt_s / self.substep_s - 1e-9)))
-
-    def advance(self, state: np.ndarray, n_left_rps: float, n_right_rps: float, dt_s: float,
-                env: Environment, p: np.ndarray | None = None) -> np.ndarray:
-        p = self.vessel.as_array() if p is None else p
-        out = np.empty(6)
-        advance_state(np.asarray(state, dtype=float), n_left_rps, n_right_rps, p,
-                      env.current_x_mps, env.current_y_mps, dt_s, self.substeps(dt_s), out)
-        return out
-
-
 def simulate(
     system: ControlSystem,
-    plant: VesselPlant,
+    plant: Plant,
     initial: VesselState,
     duration_s: float,
     dt_s: float = 0.1,
@@ -83,15 +62,15 @@ def simulate(
     meta: dict | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SimResult:
-    """Run `system` in closed loop with `plant` for `duration_s` at control period `dt_s`."""
+    """Run `system` in closed loop with `plant` (any `sim.Plant`, e.g. `VesselPlant(vessel)`) for
+    `duration_s` at control period `dt_s`."""
     if not (math.isfinite(duration_s) and duration_s > 0.0):
         raise ParameterError("duration_s", duration_s, "a finite number > 0", "simulate")
     if not (math.isfinite(dt_s) and dt_s > 0.0):
         raise ParameterError("dt_s", dt_s, "a finite number > 0", "simulate")
     env = environment if environment is not None else Environment()
+    check_plant(plant)
     n_steps = int(round(duration_s / dt_s))
-    p = plant.vessel.as_array()
-    n_sub = plant.substeps(dt_s)
 
     time_s = np.arange(n_steps) * dt_s
     states = np.empty((n_steps, 6))
@@ -104,7 +83,7 @@ def simulate(
     diag: dict[str, np.ndarray] = {}
 
     x = initial.as_array()
-    n_l, n_r = (float(initial_propellers_rps[0]), float(initial_propellers_rps[1]))
+    plant.reset(x.copy(), (float(initial_propellers_rps[0]), float(initial_propellers_rps[1])))
     system.reset()
     for k in range(n_steps):
         t = float(time_s[k])
@@ -119,8 +98,7 @@ def simulate(
         if not (math.isfinite(cmd_l) and math.isfinite(cmd_r)):
             raise FloatingPointError(f"t = {t:.2f} s: the control system returned a non-finite "
                                      f"propeller command ({cmd_l}, {cmd_r})")
-        n_l = actuate_propeller(cmd_l, n_l, p, dt_s)
-        n_r = actuate_propeller(cmd_r, n_r, p, dt_s)
+        x_next, n_l, n_r = plant.step(t, cmd_l, cmd_r, dt_s, env)
         n_cmd[k] = (cmd_l, cmd_r)
         n_act[k] = (n_l, n_r)
         psi_d[k] = out.psi_d_rad
@@ -131,11 +109,10 @@ def simulate(
             if col is None:
                 col = diag[key] = np.full(n_steps, np.nan)
             col[k] = value
-        advance_state(x, n_l, n_r, p, env.current_x_mps, env.current_y_mps, dt_s, n_sub, x)
-        if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"t = {t + dt_s:.2f} s: the vessel state became non-finite "
-                                     f"({x.tolist()}); the plant sub-step {plant.substep_s} s "
-                                     "may be too long for this vessel")
+        x = np.array(x_next, dtype=float)
+        if x.shape != (6,) or not np.all(np.isfinite(x)):
+            raise FloatingPointError(f"t = {t + dt_s:.2f} s: the plant returned a non-finite or "
+                                     f"malformed state ({x.tolist()}); expected 6 finite numbers")
         if progress is not None:
             progress(k + 1, n_steps)
     return SimResult(

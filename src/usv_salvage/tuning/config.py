@@ -21,7 +21,7 @@ from usv_salvage.params import (
     GAIN_NAMES,
     PAPER_SIM,
     ControllerGains,
-    VesselParams,
+    Vessel,
     check_finite,
     check_positive,
     check_range,
@@ -262,16 +262,45 @@ class OptimizerSettings:
 
 
 @dataclass(frozen=True)
-class TuningConfig:
-    """A whole tuning study; `source` says where it was read from."""
+class BoatRelative:
+    """A study written in the boat's units ([boat_relative], see `tuning.scaling`): the speed step
+    as a fraction of top speed, the duration cap in the boat's time constants, bounds and start
+    in units of the boat's gain scales; w1 / w2 = 1 / step unless the file gives them."""
 
-    vessel: VesselParams = PAPER_SIM
+    space: GainSpace
+    start: ControllerGains
+    speed_step_fraction: float = 0.3
+    duration_time_constants: float = 10.0
+    derive_w1: bool = True
+    derive_w2: bool = True
+
+    def __post_init__(self) -> None:
+        where = "tuning.boat_relative"
+        frac = check_finite(where, "speed_step_fraction", self.speed_step_fraction)
+        if not 0.0 < frac <= 1.0:
+            raise ParameterError("speed_step_fraction", frac, "a fraction of the top speed in (0, 1]", where)
+        check_positive(where, "duration_time_constants", self.duration_time_constants)
+        self.space.to_unit(self.start)
+
+
+@dataclass(frozen=True)
+class TuningConfig:
+    """A whole tuning study; `source` says where it was read from.
+
+    `plant`: what the manoeuvre drives (any `sim.Plant`, e.g. a user's own simulator); None = the
+    vessel model itself. The controller is always built for `vessel`. `relative` / `scales`: a
+    boat-relative study and the scales it was resolved with for this vessel (`for_vessel`)."""
+
+    vessel: Vessel = PAPER_SIM
     manoeuvre: Manoeuvre = field(default_factory=Manoeuvre)
     objective: ObjectiveSettings = field(default_factory=ObjectiveSettings)
     space: GainSpace = field(default_factory=lambda: default_config().space)
     start: ControllerGains = field(default_factory=lambda: default_config().start)
     optimizer: OptimizerSettings = field(default_factory=OptimizerSettings)
     source: str = "<python>"
+    plant: Any = None
+    relative: BoatRelative | None = None
+    scales: Any = None
 
     def __post_init__(self) -> None:
         for name in ("settle_window_s", "hold_window_s"):
@@ -291,12 +320,60 @@ class TuningConfig:
 
         return self.replace(optimizer=dataclasses.replace(self.optimizer, **changes))
 
+    def for_vessel(self, vessel: Vessel, plant: Any = None) -> TuningConfig:
+        """The same study for another vessel (and plant): a boat-relative study is resolved
+        again for it; an absolute one keeps its numbers."""
+        if plant is not None:
+            from usv_salvage.sim import check_plant
+
+            check_plant(plant)
+        if self.relative is None:
+            return self.replace(vessel=vessel, plant=plant)
+        return resolve_boat_relative(self.relative, vessel, self.manoeuvre, self.objective,
+                                     self.optimizer, self.source, plant)
+
+
+def resolve_boat_relative(rel: BoatRelative, vessel: Vessel, manoeuvre: Manoeuvre,
+                          objective: ObjectiveSettings, optimizer: OptimizerSettings, source: str,
+                          plant: Any = None) -> TuningConfig:
+    """The absolute study of `rel` for `vessel` (see `tuning.scaling`)."""
+    import dataclasses
+
+    from usv_salvage.tuning.scaling import from_boat_units, gain_scales
+
+    sc = gain_scales(vessel, rel.speed_step_fraction, manoeuvre.heading_step_rad)
+    cap = (rel.duration_time_constants * sc.time_constant_s + objective.settle_window_s
+           + objective.hold_window_s)
+    cap = max(cap, 10.0 * manoeuvre.dt_control_s)
+    man = dataclasses.replace(manoeuvre, speed_step_mps=float(f"{sc.speed_step_mps:.6g}"),
+                              duration_cap_s=float(f"{cap:.4g}"))
+    obj = objective
+    if rel.derive_w1:
+        obj = dataclasses.replace(obj, w1_s_per_m=1.0 / man.speed_step_mps)
+    if rel.derive_w2:
+        obj = dataclasses.replace(obj, w2_per_rad=1.0 / abs(man.heading_step_rad))
+    lower = from_boat_units(np.array(rel.space.lower), sc)
+    upper = from_boat_units(np.array(rel.space.upper), sc)
+    space = GainSpace(tuple(float(f"{v:.6g}") for v in lower), tuple(float(f"{v:.6g}") for v in upper),
+                      rel.space.scale)
+    start_abs = np.clip(from_boat_units(rel.start.as_array(), sc), space.lower, space.upper)
+    start = ControllerGains.from_array(np.array([float(f"{v:.6g}") for v in start_abs]))
+    start = ControllerGains.from_array(np.clip(start.as_array(), space.lower, space.upper))
+    return TuningConfig(vessel=vessel, manoeuvre=man, objective=obj, space=space, start=start,
+                        optimizer=optimizer, source=source, plant=plant, relative=rel, scales=sc)
+
 
 DEFAULT_TUNING_FILE = "tuning.toml"
+BOAT_TUNING_FILE = "tuning-boat.toml"
 
 
 def default_config_path() -> Path:
     return Path(str(resources.files("usv_salvage") / "data" / DEFAULT_TUNING_FILE))
+
+
+def boat_config_path() -> Path:
+    """The packaged boat-relative study (what `tune --boat` and `onboard` use by default)."""
+    return Path(str(resources.files("usv_salvage") / "data" / BOAT_TUNING_FILE))
 
 
 _DEFAULT: TuningConfig | None = None
@@ -323,10 +400,18 @@ def parse_tuning_config(data: Mapping[str, Any], source: str) -> TuningConfig:
     root.raw("description", "")
     vessel = read_vessel(root.section("vessel", {}))
 
+    relative = "boat_relative" in data
     sec = root.section("manoeuvre", {})
     man_fields = Manoeuvre.__dataclass_fields__
+    if relative:
+        for key in ("speed_step_mps", "duration_cap_s"):
+            if sec.has(key):
+                raise sec.error(key, "not used by a [boat_relative] study (it derives the speed step "
+                                "and the duration from the boat: speed_step_fraction, "
+                                "duration_time_constants)")
     manoeuvre = Manoeuvre(**{k: sec.number(k, man_fields[k].default) for k in man_fields})
     sec.finish()
+    obj_given = data.get("objective", {}) if isinstance(data.get("objective", {}), Mapping) else {}
 
     sec = root.section("objective", {})
     d = ObjectiveSettings()
@@ -360,6 +445,17 @@ def parse_tuning_config(data: Mapping[str, Any], source: str) -> TuningConfig:
     start = ControllerGains(**{k: sec.number(k) for k in GAIN_NAMES})
     sec.finish()
 
+    rel = None
+    if relative:
+        sec = root.section("boat_relative")
+        rel = BoatRelative(space=space, start=start,
+                           speed_step_fraction=sec.number("speed_step_fraction", 0.3, positive=True),
+                           duration_time_constants=sec.number("duration_time_constants", 10.0,
+                                                              positive=True),
+                           derive_w1="w1_s_per_m" not in obj_given,
+                           derive_w2="w2_per_rad" not in obj_given)
+        sec.finish()
+
     sec = root.section("optimizer", {})
     d2 = OptimizerSettings()
     optimizer = OptimizerSettings(
@@ -380,5 +476,7 @@ def parse_tuning_config(data: Mapping[str, Any], source: str) -> TuningConfig:
     )
     sec.finish()
     root.finish()
+    if rel is not None:
+        return resolve_boat_relative(rel, vessel, manoeuvre, objective, optimizer, source)
     return TuningConfig(vessel=vessel, manoeuvre=manoeuvre, objective=objective, space=space,
                         start=start, optimizer=optimizer, source=source)

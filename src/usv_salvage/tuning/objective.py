@@ -39,9 +39,9 @@ import numpy as np
 
 from usv_salvage.controller import HeadingSpeedController
 from usv_salvage.errors import ParameterError
-from usv_salvage.params import ControllerGains, VesselParams
+from usv_salvage.params import ControllerGains, Vessel
 from usv_salvage.reference import ReferenceTracking, Signal
-from usv_salvage.sim import SimResult, VesselPlant, simulate
+from usv_salvage.sim import Plant, SimResult, VesselPlant, simulate
 from usv_salvage.tuning.config import Manoeuvre, ObjectiveSettings, TuningConfig
 from usv_salvage.types import VesselState
 
@@ -183,8 +183,12 @@ def objective_from_trace(time_s: np.ndarray, speed_error_mps: np.ndarray, headin
     )
 
 
-def simulate_manoeuvre(vessel: VesselParams, manoeuvre: Manoeuvre, gains: ControllerGains) -> SimResult:
-    """The tuning manoeuvre run through the project's simulator, controller and reference blocks."""
+def simulate_manoeuvre(vessel: Vessel, manoeuvre: Manoeuvre, gains: ControllerGains,
+                       plant: Plant | None = None) -> SimResult:
+    """The tuning manoeuvre run through the project's simulator, controller and reference blocks.
+
+    The controller is built for `vessel` (its propeller limit); it drives `plant` (any
+    `sim.Plant`; default the vessel model itself)."""
     psi0 = manoeuvre.initial_heading_rad
     system = ReferenceTracking(
         HeadingSpeedController(vessel, gains),
@@ -192,7 +196,8 @@ def simulate_manoeuvre(vessel: VesselParams, manoeuvre: Manoeuvre, gains: Contro
         speed=Signal("step", value=0.0, step_time_s=0.0, step_value=manoeuvre.speed_step_mps),
     )
     return simulate(
-        system, VesselPlant(vessel, manoeuvre.plant_substep_s), VesselState(psi_rad=psi0),
+        system, VesselPlant(vessel, manoeuvre.plant_substep_s) if plant is None else plant,
+        VesselState(psi_rad=psi0),
         manoeuvre.duration_cap_s, manoeuvre.dt_control_s,
         meta={"kind": "controller", "scenario": "tuning-manoeuvre",
               "description": f"tuning manoeuvre: speed step {manoeuvre.speed_step_mps} m/s, "
@@ -200,7 +205,7 @@ def simulate_manoeuvre(vessel: VesselParams, manoeuvre: Manoeuvre, gains: Contro
     )
 
 
-def objective_of_result(result: SimResult, vessel: VesselParams, manoeuvre: Manoeuvre,
+def objective_of_result(result: SimResult, vessel: Vessel, manoeuvre: Manoeuvre,
                         settings: ObjectiveSettings) -> ObjectiveBreakdown:
     n_max = vessel.n_max_rps
     saturated = np.max(np.abs(result.n_cmd_rps), axis=1) >= n_max * (1.0 - 1e-9)
@@ -216,7 +221,7 @@ def evaluate_gains(config: TuningConfig, gains: ControllerGains) -> ObjectiveBre
     "diverged" penalty instead of raising (programming errors still raise)."""
     m = config.manoeuvre
     try:
-        result = simulate_manoeuvre(config.vessel, m, gains)
+        result = simulate_manoeuvre(config.vessel, m, gains, config.plant)
     except (FloatingPointError, OverflowError, ZeroDivisionError):
         return diverged_breakdown(config.objective, m.speed_step_mps, m.heading_step_rad, m.duration_cap_s)
     return objective_of_result(result, config.vessel, m, config.objective)

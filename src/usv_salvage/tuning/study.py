@@ -124,8 +124,28 @@ class TuningResult:
             rows.append(row)
         return rows
 
+    def gains_at_bounds(self, margin: float = 0.01) -> dict[str, str]:
+        """Best gains within `margin` of an end of their search range (unit-cube distance):
+        {name: "lower" | "upper"}. A gain at a bound means the optimum may lie beyond it."""
+        unit = np.asarray(self.best.unit)
+        out = {}
+        for name, u in zip(GAIN_NAMES, unit, strict=True):
+            if u <= margin:
+                out[name] = "lower"
+            elif u >= 1.0 - margin:
+                out[name] = "upper"
+        return out
+
     def summary(self) -> dict[str, Any]:
         best = self.best
+        extra: dict[str, Any] = {}
+        if self.config.scales is not None:
+            extra["boat_scales"] = self.config.scales.to_dict()
+            extra["manoeuvre"] = {"speed_step_mps": self.config.manoeuvre.speed_step_mps,
+                                  "heading_step_rad": self.config.manoeuvre.heading_step_rad,
+                                  "duration_cap_s": self.config.manoeuvre.duration_cap_s}
+        if self.config.plant is not None:
+            extra["plant"] = type(self.config.plant).__name__
         return {
             "j_initial": self.j_initial,
             "j_table1": self.j_table1,
@@ -145,6 +165,8 @@ class TuningResult:
             "wall_s": self.wall_s,
             "gp_kernel": self.gp_kernel,
             "config": self.config.source,
+            "gains_at_bounds": self.gains_at_bounds(),
+            **extra,
         }
 
 
