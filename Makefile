@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/reproduce
 
-.PHONY: demo test lint venv .venv clean bench
+.PHONY: demo test lint venv .venv clean bench mustshow
 
 # `make .venv` (or `make venv`) only sets up the virtual environment.
 .venv venv: $(STAMP)
@@ -25,6 +25,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/usv-salvage bench
+
+# Issue 9's must-show: the independent test plants (tests/plants) through `onboard`, then 200
+# randomised missions on each plant with the onboarded boat (about an hour on 2 cores).
+mustshow: $(STAMP)
+	PYTHONPATH=tests $(BIN)/python -m plants.mustshow --out out/mustshow
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests

@@ -25,13 +25,15 @@ from usv_salvage.vessels import SMALL_BOAT
 # A general-model boat with every term present: cross terms, a disturbance, lag (t_p = 0: the
 # identification fixes it, see identify.fit).
 TRUTH = SMALL_BOAT.replace(name="truth", disturbance_x_n=3.0, disturbance_n_nm=0.5, y_r_kgmps=20.0,
-                           n_v_kgmps=-5.0, x_uu_kgpm=5.0, prop_lag_s=0.2)
+                           n_v_kgmps=-5.0, x_uu_kgpm=5.0, prop_lag_s=0.2, y_uv_kgpm=40.0, n_uv_kg=-10.0,
+                           n_ur_kgm=8.0)
 NOISE = {"x_m": 0.02, "y_m": 0.02, "heading_rad": 0.005, "u_mps": 0.02, "v_mps": 0.02, "r_radps": 0.005,
          "n_left_rps": 0.05, "n_right_rps": 0.05}
-# Parameters that carry most of the motion, recovered within 3 %; the small cross terms and the
-# near-zero disturbances within 4 standard errors.
-MAIN = ("m_v_kg", "m_r_kgm2", "x_u_kgps", "y_v_kgps", "y_vv_kgpm", "n_r_kgm2ps", "n_rr_kgm2",
-        "k_ahead_ns2", "k_astern_ns2", "disturbance_x_n")
+# Parameters that carry most of the motion, recovered within 3 %; all, including the cross terms
+# and the correlated split of sway damping into Y_v, Y_uv |u| and Y_vv |v|, within 4 standard
+# errors (measured: docs/decisions.md, "Identification recovers the general model").
+MAIN = ("m_v_kg", "m_r_kgm2", "x_u_kgps", "n_r_kgm2ps", "n_rr_kgm2", "k_ahead_ns2", "k_astern_ns2",
+        "disturbance_x_n")
 
 
 def general_log(vessel, commands, seed=0):
@@ -177,25 +179,31 @@ def test_held_out_free_run_follows_the_true_motion(fitted):
     assert result.validation.start_s >= 0.69 * (len(clean) * 0.1)
 
 
-def _without(plan, kinds):
+def _without_astern(plan):
+    """The plan with no propeller astern except in the spins: reverse and stop parts stopped,
+    the random parts' astern levels set to zero."""
     cmd = plan.commands.copy()
     for s in plan.segments:
-        if s.manoeuvre in kinds:
-            cmd[int(round(s.start_s / 0.1)):int(round(s.end_s / 0.1))] = 0.0
+        part = slice(int(round(s.start_s / 0.1)), int(round(s.end_s / 0.1)))
+        if s.manoeuvre in ("reverse", "stop"):
+            cmd[part] = 0.0
+        elif s.manoeuvre in ("mixed", "slow"):
+            cmd[part] = np.maximum(cmd[part], 0.0)
     return cmd
 
 
 def test_a_log_without_reverse_is_refused_naming_the_manoeuvre(plan):
-    cols, _ = general_log(TRUTH, _without(plan, {"reverse", "stop", "mixed"}), seed=1)
+    cols, _ = general_log(TRUTH, _without_astern(plan), seed=1)
     log = trial_log_from_columns(cols, "no-reverse log")
     with pytest.raises(IdentificationError) as info:
         identify(log, length_m=2.0, beam_m=1.08, n_max_rps=TRUTH.n_max_rps)
-    assert info.value.unidentified == {"k_astern_ns2": "reverse"}
+    assert info.value.unidentified == {"k_astern_ns2": "reverse", "n_uv_kg": "reverse"}
     assert "'reverse'" in str(info.value) and "k_astern_ns2" in str(info.value)
-    # A value set by hand instead: the rest is identified.
+    # Values set by hand instead: the rest is identified.
     result = identify(log, length_m=2.0, beam_m=1.08, n_max_rps=TRUTH.n_max_rps,
-                      fixed={"k_astern_ns2": 0.25})
+                      fixed={"k_astern_ns2": 0.25, "n_uv_kg": 0.0})
     assert result.vessel.k_astern_ns2 == 0.25 and "k_astern_ns2" not in result.parameters
+    assert all(p.identified for p in result.parameters.values())
 
 
 def test_a_log_without_turns_names_every_missing_manoeuvre(plan):

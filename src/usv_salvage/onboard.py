@@ -179,6 +179,7 @@ def onboard(log_path: str | Path, out_dir: str | Path, settings: OnboardSettings
     out.mkdir(parents=True, exist_ok=True)
     walls: dict[str, float] = {}
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
 
     say("identify: fitting the general model to the trial log")
     log = read_trial_log(log_path)
@@ -218,14 +219,13 @@ def onboard(log_path: str | Path, out_dir: str | Path, settings: OnboardSettings
         indent=2, default=str))
 
     verify = None
-    ranges = None
     t1 = time.perf_counter()
+    ranges = verification_ranges(settings.length_m, caps, verify_scenario())
+    path = write_ranges(ranges, out / "verify" / "ranges.toml")
     if settings.verify_runs > 0:
         from usv_salvage.campaign import Ranges, run_campaign
         from usv_salvage.campaign.runners import MissionRun
 
-        ranges = verification_ranges(settings.length_m, caps, verify_scenario())
-        path = write_ranges(ranges, out / "verify" / "ranges.toml")
         r = Ranges.from_dict(ranges, str(path))
         say(f"verify: {settings.verify_runs} missions on the identified model ({r.scenario} scenario)")
         run_fn = MissionRun(r.scenario, r.duration_s, r.drift_with_current, boat=str(out.resolve()))
@@ -239,6 +239,7 @@ def onboard(log_path: str | Path, out_dir: str | Path, settings: OnboardSettings
         boat.write(out)
     walls["verify"] = time.perf_counter() - t1
     walls["total"] = time.perf_counter() - t0
+    walls["cpu_this_process"] = time.process_time() - cpu0
     load_boat(out)  # what was written reads back
     return OnboardResult(identification=ident, capabilities=caps, boat=boat, out_dir=out, tuning=tuning,
                          verify=verify, verify_ranges=ranges, log=log, wall_s=walls)

@@ -74,13 +74,19 @@ FIT_PARAMETERS: dict[str, str] = {
     "disturbance_x_n": "rest",
     "disturbance_y_n": "rest",
     "disturbance_n_nm": "turn-in-place",
+    "y_uv_kgpm": "turning-circle",
+    # Going ahead N_uv |u| v is the Munk moment's (m_u - m_v) u v; only sway while moving astern
+    # tells them apart (measured: without astern runs its standard error is 4x the floor).
+    "n_uv_kg": "reverse",
+    "n_ur_kgm": "zig-zag",
 }
 _SLOT = {"m_v_kg": L.P_M_V, "m_r_kgm2": L.P_M_R, "m_vr_kgm": L.P_M_VR, "x_u_kgps": L.P_X_U,
          "x_uu_kgpm": L.P_X_UU, "y_v_kgps": L.P_Y_V, "y_vv_kgpm": L.P_Y_VV, "y_r_kgmps": L.P_Y_R,
          "n_v_kgmps": L.P_N_V, "n_r_kgm2ps": L.P_N_R, "n_rr_kgm2": L.P_N_RR, "k_ahead_ns2": L.P_THRUST,
          "k_astern_ns2": L.P_K_ASTERN, "disturbance_x_n": L.P_TAU_X, "disturbance_y_n": L.P_TAU_Y,
-         "disturbance_n_nm": L.P_TAU_N}
-_NONNEG = {"x_u_kgps", "x_uu_kgpm", "y_v_kgps", "y_vv_kgpm", "n_r_kgm2ps", "n_rr_kgm2"}
+         "disturbance_n_nm": L.P_TAU_N, "y_uv_kgpm": L.P_Y_UV, "n_uv_kg": L.P_N_UV, "n_ur_kgm": L.P_N_UR}
+_NONNEG = {"x_u_kgps", "x_uu_kgpm", "y_v_kgps", "y_vv_kgpm", "n_r_kgm2ps", "n_rr_kgm2", "y_uv_kgpm",
+           "n_ur_kgm"}
 _POSITIVE = {"m_v_kg", "m_r_kgm2", "k_ahead_ns2", "k_astern_ns2"}
 CHANNELS = ("u_mps", "v_mps", "r_radps")
 MANOEUVRE_HELP = {
@@ -157,6 +163,7 @@ class IdentificationResult:
             "relative_se": {k: float(p.relative_se) for k, p in self.parameters.items()},
             "condition_number": float(self.stats.get("condition_number", float("nan"))),
             "wall_s": float(self.stats.get("wall_s", 0.0)),
+            "cpu_s": float(self.stats.get("cpu_s", 0.0)),
         }
 
 
@@ -413,27 +420,28 @@ def _equation_error(t, u, v, r, nl, nr, m_u, d0, sigma) -> dict[str, float]:
     ga, gs = fa_r - fa_l, fs_r - fs_l
     one = np.ones_like(u)
     inf = np.inf
-    # Sway: m_v dv + m_vr dr + Y_v v + Y_r r + Y_vv |v|v - tau_y = -m_u u r
-    a = np.column_stack([dv, dr, vs, rs, np.abs(vs) * vs, -one])
-    sw = lsq_linear(a, -m_u * us * rs,
-                    bounds=([0.2 * m_u, -inf, 0, -inf, 0, -inf], [20 * m_u, inf, inf, inf, inf, inf]))
-    m_v, m_vr, y_v, y_r, y_vv, tau_y = sw.x
+    # Sway: m_v dv + m_vr dr + (Y_v + Y_uv |u|) v + Y_r r + Y_vv |v|v - tau_y = -m_u u r
+    a = np.column_stack([dv, dr, vs, rs, np.abs(vs) * vs, -one, np.abs(us) * vs])
+    sw = lsq_linear(a, -m_u * us * rs, bounds=([0.2 * m_u, -inf, 0, -inf, 0, -inf, 0],
+                                               [20 * m_u, inf, inf, inf, inf, inf, inf]))
+    m_v, m_vr, y_v, y_r, y_vv, tau_y, y_uv = sw.x
     # Surge: m_u du - (m_v v + m_vr r) r = -X_u u - X_uu |u|u + K_a fa + K_s fs + tau_x
     a = np.column_stack([-us, -np.abs(us) * us, fa, fs, one])
     sg = lsq_linear(a, m_u * du - (m_v * vs + m_vr * rs) * rs,
                     bounds=([0, 0, 1e-9, 1e-9, -inf], [inf, inf, inf, inf, inf]))
     x_u, x_uu, k_a, k_s, tau_x = sg.x
-    # Yaw (t_p = 0): m_r dr + N_v v + N_r r + N_rr |r|r - tau_n
+    # Yaw (t_p = 0): m_r dr + (N_v + N_uv |u|) v + (N_r + N_ur |u|) r + N_rr |r|r - tau_n
     #               = (m_u - m_v) u v - m_vr u r - m_vr dv + d0 (k_a ga + k_s gs)
-    a = np.column_stack([dr, vs, rs, np.abs(rs) * rs, -one])
+    a = np.column_stack([dr, vs, rs, np.abs(rs) * rs, -one, np.abs(us) * vs, np.abs(us) * rs])
     rhs = (m_u - m_v) * us * vs - m_vr * us * rs - m_vr * dv + d0 * (k_a * ga + k_s * gs)
-    yw = lsq_linear(a, rhs, bounds=([1e-6, -inf, 0, 0, -inf], [inf, inf, inf, inf, inf]))
-    m_r, n_v, n_r, n_rr, tau_n = yw.x
+    yw = lsq_linear(a, rhs, bounds=([1e-6, -inf, 0, 0, -inf, -inf, 0], [inf, inf, inf, inf, inf, inf, inf]))
+    m_r, n_v, n_r, n_rr, tau_n, n_uv, n_ur = yw.x
     lim = 0.8 * math.sqrt(m_v * m_r)
     return {"m_v_kg": m_v, "m_r_kgm2": m_r, "m_vr_kgm": float(np.clip(m_vr, -lim, lim)), "x_u_kgps": x_u,
             "x_uu_kgpm": x_uu, "y_v_kgps": y_v, "y_vv_kgpm": y_vv, "y_r_kgmps": y_r, "n_v_kgmps": n_v,
             "n_r_kgm2ps": n_r, "n_rr_kgm2": n_rr, "k_ahead_ns2": k_a, "k_astern_ns2": k_s,
-            "disturbance_x_n": tau_x, "disturbance_y_n": tau_y, "disturbance_n_nm": tau_n}
+            "disturbance_x_n": tau_x, "disturbance_y_n": tau_y, "disturbance_n_nm": tau_n,
+            "y_uv_kgpm": y_uv, "n_uv_kg": n_uv, "n_ur_kgm": n_ur}
 
 
 def _natural_scales(log: TrialLog, m_u: float, d0: float, length: float, k_a: float, n_peak: float
@@ -452,6 +460,8 @@ def _natural_scales(log: TrialLog, m_u: float, d0: float, length: float, k_a: fl
         "y_vv_kgpm": f_v / v_ref**2, "y_r_kgmps": f_v / r_ref, "n_v_kgmps": m_n / v_ref,
         "n_r_kgm2ps": m_n / r_ref, "n_rr_kgm2": m_n / r_ref**2, "k_ahead_ns2": k_a,
         "k_astern_ns2": k_a, "disturbance_x_n": f_u, "disturbance_y_n": f_v, "disturbance_n_nm": m_n,
+        "y_uv_kgpm": f_v / (u_ref * v_ref), "n_uv_kg": m_n / (u_ref * v_ref),
+        "n_ur_kgm": m_n / (u_ref * r_ref),
     }
 
 
@@ -462,6 +472,7 @@ def identify(log: TrialLog, *, length_m: float, beam_m: float, n_max_rps: float 
     """Fit the general model to `log` (module docstring). `fixed`: parameters the user sets by
     hand instead (e.g. k_astern_ns2 for a boat that cannot reverse); they are not fitted."""
     t_start = time.perf_counter()
+    cpu_start = time.process_time()
     fixed = dict(fixed or {})
     for key in fixed:
         if key not in FIT_PARAMETERS:
@@ -588,7 +599,8 @@ def identify(log: TrialLog, *, length_m: float, beam_m: float, n_max_rps: float 
                "fixed_by_user": dict(fixed)},
         stats={"source": log.source, "condition_number": condition, "cost": float(sol.cost),
                "nfev": int(sol.nfev), "segments": len(seg), "status": sol.message,
-               "wall_s": time.perf_counter() - t_start, "start": start},
+               "wall_s": time.perf_counter() - t_start, "cpu_s": time.process_time() - cpu_start,
+               "start": start},
         fit_trace=fit_trace,
     )
 

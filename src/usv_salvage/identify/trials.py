@@ -17,7 +17,10 @@ Why each manoeuvre is there (what it makes identifiable in the general model):
   damping, Munk moment, the sway-yaw cross terms;
 - zig-zag: alternating differential thrust at speed: the sway-yaw mass coupling and transients;
 - mixed: random held levels of both propellers (seeded): persistent excitation of everything,
-  including combinations the structured part misses.
+  including combinations the structured part misses;
+- slow: random low levels (within 35 % of n_max): the low-speed regime in which a salvage
+  mission holds its target, so that the fit weighs it (a boat's damping and thrust at low
+  speed differ from those at speed, and the model is a compromise between them).
 Durations are multiples of `hold_s` (10 s by default, fit for boats of 2-6 m; use about 3 x the
 time the boat takes to reach speed). The whole plan lasts about 7 minutes at hold_s = 10 s.
 """
@@ -34,7 +37,7 @@ from usv_salvage.errors import ParameterError
 
 PLAN_DT_S = 0.1
 MANOEUVRES = ("rest", "acceleration", "stop", "reverse", "turn-in-place", "turning-circle", "zig-zag",
-              "mixed")
+              "mixed", "slow")
 
 
 @dataclass(frozen=True)
@@ -108,13 +111,14 @@ class _Builder:
             self.hold_cmd(left, right, holds)
         self.segments.append(TrialSegment(round(t0, 1), round(self.t, 1), manoeuvre, description, self.part))
 
-    def random_levels(self, rng: np.random.Generator, holds: float) -> list[tuple[float, float, float]]:
-        """Random held levels (each 0.2-0.5 holds) of both propellers in [-0.6, 1] x n_max."""
+    def random_levels(self, rng: np.random.Generator, holds: float, lo: float = -0.6, hi: float = 1.0
+                      ) -> list[tuple[float, float, float]]:
+        """Random held levels (each 0.2-0.5 holds) of both propellers in [lo, hi] x n_max."""
         steps = []
         left_holds = holds
         while left_holds > 1e-9:
             h = min(left_holds, float(rng.uniform(0.2, 0.5)))
-            steps.append((float(rng.uniform(-0.6, 1.0)), float(rng.uniform(-0.6, 1.0)), h))
+            steps.append((float(rng.uniform(lo, hi)), float(rng.uniform(lo, hi)), h))
             left_holds -= h
         return steps
 
@@ -149,6 +153,8 @@ def trial_plan(n_max_rps: float, hold_s: float = 10.0, seed: int = 0) -> TrialPl
         zig.append((0.45 - d, 0.45 + d, 0.4))
     b.segment("zig-zag", "alternating differential thrust at speed (4 s switching), two amplitudes", zig)
     b.segment("mixed", "random held levels of both propellers", b.random_levels(rng, 3.0))
+    b.segment("slow", "random low levels (within 35 % of n_max): manoeuvring at low speed, as "
+              "when holding a target", b.random_levels(rng, 3.0, -0.35, 0.35))
     b.segment("rest", "both propellers stopped", [(0.0, 0.0, 0.5)])
     # --- validation part (held out by `identify`) ----------------------------------------------
     b.part = "validation"
@@ -164,7 +170,8 @@ def trial_plan(n_max_rps: float, hold_s: float = 10.0, seed: int = 0) -> TrialPl
     # prediction through a long astern run measures which way tiny asymmetries tip it, not the model.
     b.segment("reverse", "both astern at 60 %, briefly", [(-0.6, -0.6, 0.4)])
     b.segment("stop", "stop", [(0.0, 0.0, 0.6)])
-    b.segment("mixed", "random held levels of both propellers", b.random_levels(rng, 5.5))
+    b.segment("mixed", "random held levels of both propellers", b.random_levels(rng, 5.0))
+    b.segment("slow", "random low levels (within 35 % of n_max)", b.random_levels(rng, 2.0, -0.35, 0.35))
     b.segment("rest", "both propellers stopped", [(0.0, 0.0, 0.8)])
     rows = np.array(b.rows)
     time_s = np.round(np.arange(len(rows)) * PLAN_DT_S, 10)

@@ -10,8 +10,9 @@ Kinds:
   the printed form, not the textbook Munk moment u*v, is the faithful and stable one);
 - general (Fossen's 3-DOF manoeuvring model M nu_r' + C(nu_r) nu_r + D(nu_r) nu_r = tau with a
   symmetric mass matrix [[m11,0,0],[0,m22,m23],[0,m23,m33]], its Coriolis-centripetal matrix
-  (which carries the Munk moment (m11 - m22) u v), linear plus quadratic damping, ahead/astern
-  thrust coefficients, a constant body-frame disturbance).
+  (which carries the Munk moment (m11 - m22) u v), linear plus quadratic damping with the linear
+  sway and yaw terms growing with speed (hull lift), ahead/astern thrust coefficients, a
+  constant body-frame disturbance).
 
 The dynamics are written once, element-wise, in the subset of Python that Numba compiles; the
 same function takes scalars (inside compiled loops) or NumPy arrays over a leading batch axis
@@ -50,6 +51,8 @@ from usv_salvage.vessels.layout import (
     P_N_MAX,
     P_N_R,
     P_N_RR,
+    P_N_UR,
+    P_N_UV,
     P_N_V,
     P_NDOT_MAX,
     P_T_P,
@@ -60,6 +63,7 @@ from usv_salvage.vessels.layout import (
     P_X_U,
     P_X_UU,
     P_Y_R,
+    P_Y_UV,
     P_Y_V,
     P_Y_VV,
 )
@@ -103,8 +107,10 @@ def vessel_derivative(psi, u, v, r, n_left_rps, n_right_rps, p, current_x_mps, c
         tau_u = (1.0 - p[P_T_P]) * (f_left + f_right) + p[P_TAU_X]
         tau_r = (1.0 + p[P_B_P]) * p[P_D0] * (f_right - f_left) + p[P_TAU_N]
         d_u = p[P_X_U] * u_r + p[P_X_UU] * np.abs(u_r) * u_r
-        d_v = p[P_Y_V] * v_r + p[P_Y_R] * r + p[P_Y_VV] * np.abs(v_r) * v_r
-        d_r = p[P_N_V] * v_r + p[P_N_R] * r + p[P_N_RR] * np.abs(r) * r
+        au = np.abs(u_r)
+        d_v = (p[P_Y_V] + p[P_Y_UV] * au) * v_r + p[P_Y_R] * r + p[P_Y_VV] * np.abs(v_r) * v_r
+        d_r = ((p[P_N_V] + p[P_N_UV] * au) * v_r + (p[P_N_R] + p[P_N_UR] * au) * r
+               + p[P_N_RR] * np.abs(r) * r)
         rhs_u = (m_v * v_r + m_vr * r) * r - d_u + tau_u
         rhs_v = -m_u * u_r * r - d_v + p[P_TAU_Y]
         rhs_r = (m_u - m_v) * u_r * v_r - m_vr * u_r * r - d_r + tau_r

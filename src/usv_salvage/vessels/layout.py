@@ -35,8 +35,11 @@ from __future__ import annotations
     P_TAU_X,      # constant body-frame disturbance force, surge [N]
     P_TAU_Y,      # ... sway [N]
     P_TAU_N,      # ... yaw moment [N m]
-) = range(24)
-N_VESSEL_SLOTS = 24
+    P_Y_UV,       # speed-proportional sway damping (hull lift): Y_uv |u| v [kg/m]
+    P_N_UV,       # speed-proportional yaw moment from sway (lift off the centre): N_uv |u| v [kg]
+    P_N_UR,       # speed-proportional yaw damping: N_ur |u| r [kg m]
+) = range(27)
+N_VESSEL_SLOTS = 27
 
 KIND_PRINTED = 0.0
 KIND_GENERAL = 1.0

@@ -143,7 +143,9 @@ class GeneralVesselParams(Vessel):
 
     M = [[m_u, 0, 0], [0, m_v, m_vr], [0, m_vr, m_r]] (rigid body plus added mass; m_vr =
     m x_g - Y_rdot), C(nu) derived from M, damping D(nu) nu = [X_u u + X_uu |u|u,
-    Y_v v + Y_r r + Y_vv |v|v, N_v v + N_r r + N_rr |r|r]; thrust F = k n|n| with separate ahead
+    (Y_v + Y_uv |u|) v + Y_r r + Y_vv |v|v, (N_v + N_uv |u|) v + (N_r + N_ur |u|) r + N_rr |r|r]
+    (the |u| terms: hull lift, why a boat's sway and yaw damping at speed exceed those at rest;
+    zero by default); thrust F = k n|n| with separate ahead
     and astern coefficients per propeller; surge force (1 - t_p)(F_l + F_r), yaw moment
     d0 (F_r - F_l); a first-order propeller lag on top of the rate limit; an optional constant
     body-frame disturbance (tau_x, tau_y, tau_n), e.g. a steady wind.
@@ -176,6 +178,9 @@ class GeneralVesselParams(Vessel):
     disturbance_x_n: float = finite(default=0.0)
     disturbance_y_n: float = finite(default=0.0)
     disturbance_n_nm: float = finite(default=0.0)
+    y_uv_kgpm: float = nonnegative(default=0.0)
+    n_uv_kg: float = finite(default=0.0)
+    n_ur_kgm: float = nonnegative(default=0.0)
     name: str = field(default="custom")
 
     def __post_init__(self) -> None:
@@ -214,6 +219,9 @@ class GeneralVesselParams(Vessel):
         p[L.P_TAU_X] = self.disturbance_x_n
         p[L.P_TAU_Y] = self.disturbance_y_n
         p[L.P_TAU_N] = self.disturbance_n_nm
+        p[L.P_Y_UV] = self.y_uv_kgpm
+        p[L.P_N_UV] = self.n_uv_kg
+        p[L.P_N_UR] = self.n_ur_kgm
         return p
 
     def without_disturbance(self) -> GeneralVesselParams:
