@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/reproduce
 
-.PHONY: demo test lint venv .venv clean bench fuzz
+.PHONY: demo test lint venv .venv clean bench fuzz mustshow
 
 # `make .venv` (or `make venv`) only sets up the virtual environment.
 .venv venv: $(STAMP)
@@ -32,6 +32,10 @@ FUZZ_CALLS ?= 100000
 fuzz: $(STAMP)
 	$(BIN)/python scripts/fuzz_controller.py --calls $(FUZZ_CALLS) --seed 0
 	$(BIN)/python scripts/fuzz_controller.py --calls 20000 --seed 1 --vessel small-boat
+# Issue 9's must-show: the independent test plants (tests/plants) through `onboard`, then 200
+# randomised missions on each plant with the onboarded boat (about an hour on 2 cores).
+mustshow: $(STAMP)
+	PYTHONPATH=tests $(BIN)/python -m plants.mustshow --out out/mustshow
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests scripts
