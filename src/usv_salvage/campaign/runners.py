@@ -34,9 +34,17 @@ MISSION_INPUT_KEYS = (
     "range_std_m",
     "dropout_probability",
     "outlier_probability",    # perception reports something else (see sim.SensorModel)
+    "max_range_m",            # detection only within this range ...
+    "fov_rad",                # ... and this field of view (full angle) ...
+    "fov_centre_rad",         # ... centred on this bearing relative to the bow (CCW)
+    "gust_speed_mps",         # time-varying current: amplitude, period, direction, phase
+    "gust_period_s",          # (sim.environment.Gust; the target drifts with it too)
+    "gust_direction_rad",
+    "gust_phase_rad",
 )
 MISSION_OUTCOME_KEYS = ("captured", "time_to_capture_s", "first_capture_s", "final_distance_m",
-                        "min_distance_m", "hull_overlap", "cross_track_max_m", "phase_final")
+                        "min_distance_m", "hull_overlap", "min_hull_clearance_m", "hull_contacts",
+                        "cross_track_max_m", "phase_final", "controller")
 
 _SCENARIO_CACHE: dict[tuple[str, float | None], Any] = {}
 
@@ -61,7 +69,19 @@ def _validate(sc) -> None:
     KIND_HANDLERS[sc.kind].validate(sc)
 
 
+_GUST_KEYS = {"gust_speed_mps": "speed_mps", "gust_period_s": "period_s",
+              "gust_direction_rad": "direction_rad", "gust_phase_rad": "phase_rad"}
+
+
 def _apply_current_and_heading(sc, sample: dict[str, float]):
+    if any(k in sample for k in _GUST_KEYS):
+        from usv_salvage.sim.environment import Gust
+
+        values = {f: float(sample.get(k, getattr(sc.gust, f))) for k, f in _GUST_KEYS.items()}
+        try:
+            sc = replace(sc, gust=Gust(**values))
+        except ValueError as exc:
+            raise ScenarioError("montecarlo", "inputs.gust_*", str(exc)) from None
     if "current_speed_mps" in sample or "current_direction_rad" in sample:
         speed = sample.get("current_speed_mps", sc.current_speed_mps)
         if speed < 0.0:
@@ -136,7 +156,8 @@ class MissionRun:
         sections = copy.deepcopy(sc.sections)
         sections["target"] = target
         sensor = dict(sections.get("sensor", {}))
-        for key in ("bearing_std_rad", "range_std_m", "dropout_probability", "outlier_probability"):
+        for key in ("bearing_std_rad", "range_std_m", "dropout_probability", "outlier_probability",
+                    "max_range_m", "fov_rad", "fov_centre_rad"):
             if key in sample:
                 sensor[key] = float(sample[key])
         if sensor:
@@ -146,9 +167,18 @@ class MissionRun:
         return sc
 
     def __call__(self, sample: dict[str, float], seed: int) -> dict[str, Any]:
+        """One mission: the compiled mission loop for the predictive controller (identical to
+        the Python loop, tests/test_mission_compiled.py), the Python loop for the paper's."""
         from usv_salvage.scenarios import run_scenario
+        from usv_salvage.scenarios.kinds.target import read_controller_choice
 
-        summary = run_scenario(self.variant(sample), rng_seed=seed).summary
+        sc = self.variant(sample)
+        if read_controller_choice(sc) == "predictive":
+            from usv_salvage.batch.mission import run_mission_compiled
+
+            summary = run_mission_compiled(sc, rng_seed=seed).summary
+        else:
+            summary = run_scenario(sc, rng_seed=seed).summary
         out = {key: summary.get(key) for key in self.outcome_keys}
         out["captured"] = bool(out["captured"])
         out["hull_overlap"] = bool(out["hull_overlap"])

@@ -48,9 +48,11 @@ def summarize(table, success_key: str = "captured") -> dict[str, Any]:
     """Summary of a runs table (one row per run).
 
     success_rate = successful runs / all runs: a failed run (one that raised) counts as not
-    successful. Failures by cause: "error:<ExceptionType>" for failed runs and
-    "phase:<phase_final>" for runs that finished without success (mission runs), or
-    "unsuccessful" when the run function has no phase.
+    successful. Failures by cause: "error:<ExceptionType>" for failed runs; for mission runs
+    that finished without success, "lost_after_capture:<phase_final>" (held for the capture
+    window at some point, not at the end) or "never_captured:<phase_final>"; "unsuccessful"
+    when the run function has no phase. Safety (mission runs): `hull_contacts` (sum over runs),
+    `runs_with_contact`, and the distribution of `min_hull_clearance_m`.
     """
     n = int(len(table))
     if n == 0:
@@ -69,7 +71,12 @@ def summarize(table, success_key: str = "captured") -> dict[str, Any]:
         if row["status"] != "ok":
             key = f"error:{row['error_type']}"
         elif "phase_final" in table.columns and isinstance(row["phase_final"], str):
-            key = f"phase:{row['phase_final']}"
+            history = "phase"
+            if "first_capture_s" in table.columns:
+                fc = row["first_capture_s"]
+                once = fc is not None and fc == fc
+                history = "lost_after_capture" if once else "never_captured"
+            key = f"{history}:{row['phase_final']}"
         else:
             key = "unsuccessful"
         causes[key] = causes.get(key, 0) + 1
@@ -89,6 +96,19 @@ def summarize(table, success_key: str = "captured") -> dict[str, Any]:
     if "hull_overlap" in table.columns:
         overlap = table["hull_overlap"][ok].map(lambda v: v is not None and v == v and bool(v))
         out["hull_overlap_runs"] = int(overlap.sum())
+    if "hull_contacts" in table.columns:
+        contacts = _numeric(table, "hull_contacts")[ok]
+        contacts = contacts[np.isfinite(contacts)]
+        out["hull_contacts"] = int(contacts.sum())
+        out["runs_with_contact"] = int((contacts > 0).sum())
+    if "min_hull_clearance_m" in table.columns:
+        gap = _numeric(table, "min_hull_clearance_m")[ok]
+        gap = gap[np.isfinite(gap)]
+        if gap.size:
+            out["min_hull_clearance_m"] = {"min": float(gap.min()),
+                                           "p01": float(np.quantile(gap, 0.01)),
+                                           "median": float(np.median(gap)),
+                                           "runs_not_positive": int((gap <= 0.0).sum())}
     for column in ("time_to_capture_s", "first_capture_s", "final_distance_m",
                    "cross_track_max_m"):
         stats = _stats(_numeric(table, column)[ok]) if column in table.columns else None

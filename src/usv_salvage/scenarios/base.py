@@ -7,7 +7,9 @@ Common fields (all kinds):
     [vessel]        preset = "paper-sim" | "paper-experiment", plus any VesselParams field to override
     [initial_state] x_m, y_m, psi_rad, u_mps, v_mps, r_radps (all default 0)
     [controller]    gains = "table1" or a table k_vp..k_hd; or gains_file = "tuned.toml"
-    [current]       speed_mps, direction_rad (direction the water flows towards; default none)
+    [current]       speed_mps, direction_rad (direction the water flows towards; default none),
+                    optional gust: gust_speed_mps, gust_period_s (60), gust_direction_rad,
+                    gust_phase_rad (sim.environment: c(t) = c + g e sin(2 pi t / T + phase))
 Kind-specific sections (`command`, `path`, `guidance`, `target`, `sensor`, ...) are read by the
 kind's handler (see `KIND_HANDLERS`).
 """
@@ -25,6 +27,7 @@ from usv_salvage.errors import ParameterError, ScenarioError, read_toml_file
 from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams, vessel_preset
 from usv_salvage.scenarios.fields import Section
 from usv_salvage.sim import ControlSystem, Environment, SimResult, VesselPlant, simulate
+from usv_salvage.sim.environment import NO_GUST, Gust
 from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
 from usv_salvage.types import VesselState
 
@@ -49,6 +52,7 @@ class Scenario:
     sections: dict[str, Any] = field(default_factory=dict)
     base_dir: Path | None = None
     seed: int = 0
+    gust: Gust = NO_GUST
 
     def section(self, key: str) -> Section:
         return Section(self.sections.get(key, {}), self.source, key)
@@ -64,7 +68,8 @@ class Scenario:
 
     @property
     def environment(self) -> Environment:
-        return Environment.from_current(self.current_speed_mps, self.current_direction_rad)
+        return Environment.from_current(self.current_speed_mps, self.current_direction_rad,
+                                        gust=self.gust)
 
     @property
     def plant(self) -> VesselPlant:
@@ -182,6 +187,12 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
     cur = root.section("current", {})
     current_speed = cur.number("speed_mps", 0.0, min_value=0.0)
     current_dir = cur.number("direction_rad", 0.0)
+    gust = NO_GUST
+    if any(cur.has(k) for k in ("gust_speed_mps", "gust_period_s", "gust_direction_rad", "gust_phase_rad")):
+        gust = Gust(speed_mps=cur.number("gust_speed_mps", 0.0, min_value=0.0),
+                    period_s=cur.number("gust_period_s", 60.0, positive=True),
+                    direction_rad=cur.number("gust_direction_rad", 0.0),
+                    phase_rad=cur.number("gust_phase_rad", 0.0))
     cur.finish()
 
     sections: dict[str, Any] = {}
@@ -194,6 +205,7 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
         initial_state=initial, gains=gains, duration_s=duration_s, dt_control_s=dt_s,
         plant_substep_s=substep_s, current_speed_mps=current_speed,
         current_direction_rad=current_dir, sections=sections, base_dir=base_dir, seed=seed,
+        gust=gust,
     )
     handler.validate(scenario)
     return scenario

@@ -114,7 +114,7 @@ def simulate(
         t = float(time_s[k])
         states[k] = x
         vessel_state = VesselState.from_array(x)
-        seen = env.observe_target(t, x[0], x[1], rng)
+        seen = env.observe_target(t, x[0], x[1], rng, x[2])
         if env.target is not None:
             target_xy[k] = env.target.position(t)  # type: ignore[index]
         obs = Observation(t, vessel_state, *(seen if seen is not None else (None, None)))
@@ -135,7 +135,8 @@ def simulate(
             if col is None:
                 col = diag[key] = np.full(n_steps, np.nan)
             col[k] = value
-        advance_state(x, n_l, n_r, p, env.current_x_mps, env.current_y_mps, dt_s, n_sub, x)
+        cur_x, cur_y = env.current_at(t)
+        advance_state(x, n_l, n_r, p, cur_x, cur_y, dt_s, n_sub, x)
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"t = {t + dt_s:.2f} s: the vessel state became non-finite "
                                      f"({x.tolist()}); the plant sub-step {plant.substep_s} s "

@@ -1,27 +1,35 @@
 """Kinds "target" (terminal tracking only: Figs. 16-17) and "mission" (the full STT).
 
-    [target]    x_m, y_m, vx_mps = 0, vy_mps = 0, drift_with_current = false
-                (drift_with_current = true: the target moves with the [current]; vx/vy must then
-                be absent)
+    [target]    x_m, y_m, vx_mps = 0, vy_mps = 0, drift_with_current = false, radius_m = 0.3
+                (drift_with_current = true: the target moves with the [current], gust included;
+                vx/vy must then be absent; radius_m: the disc the hull must never touch)
     [sensor]    bearing_std_rad, range_std_m, dropout_probability, max_range_m,
-                outlier_probability (all optional;
+                outlier_probability, fov_rad, fov_centre_rad (all optional;
                 a noisy sensor needs `usv-salvage run --seed N`)
-    [salvage]   any `SalvageParams` field (workspace_radius_m, approach_speed_mps, ...), and a
-                [salvage.estimator] table of `EstimatorParams` fields; its bearing_std_rad /
+    [salvage]   controller = "predictive" (kind mission's default: salvage.mission) or "paper"
+                (the published STT, salvage.SalvageController; kind target always uses it).
+                "paper": any `SalvageParams` field (workspace_radius_m, approach_speed_mps, ...),
+                and a [salvage.estimator] table of `EstimatorParams` fields; its bearing_std_rad /
                 range_std_m default to the [sensor]'s (never below the EstimatorParams
-                defaults): the filter is configured for the sensor the scenario declares
+                defaults): the filter is configured for the sensor the scenario declares.
+                "predictive": any `MissionSettings` field; its perception fields default to the
+                [sensor]'s and target_radius_m to [target] radius_m
     [guidance]  law = "plos" (mission: the rapid-approach law); [guidance.plos] etc. override that
                 law's parameters, as in path scenarios
     [summary]   capture_window_s = 10.0 (how long the target must stay captured at the end)
 
-The system is `salvage.SalvageController` (rapid approach off for kind "target").
+The system is `salvage.mission.PredictiveSalvageController` (kind "mission", default) or
+`salvage.SalvageController` (rapid approach off for kind "target").
 
 Summary keys: final_distance_m, min_distance_m, workspace_radius_m, captured (the *true* target
 is within the workspace radius and on the starboard half at the end and has been for the last
 `capture_window_s`), target_on_starboard (at the end), time_to_capture_s (start of the final
 uninterrupted captured interval; null if not captured), first_capture_s (start of the first
 captured interval of at least `capture_window_s`, null if none), phase_final, final_heading_rad,
-hull_overlap (the target centre was ever inside the USV's L x b rectangle), and for mission
+hull_overlap (the target centre was ever inside the USV's L x b rectangle),
+min_hull_clearance_m (smallest gap between the hull rectangle and the target disc of radius
+[target] radius_m, sampled every control period; <= 0 is a contact), hull_contacts (number of
+separate contacts: stretches with the gap <= 0), controller, and for mission
 cross_track_max_m (max |y_e| during rapid approach; 0.0 without one). Also: approach_start_s
 (the stationary plan leaves ALIGN), first_distance_peak_s, transitions ([t, from, to]).
 """
@@ -35,13 +43,19 @@ import numpy as np
 
 from usv_salvage.angles import wrap_angle
 from usv_salvage.errors import ParameterError
-from usv_salvage.salvage import SalvageController, SalvageParams, inside_hull
+from usv_salvage.salvage import SalvageController, SalvageParams
+from usv_salvage.salvage.mission import MissionSettings, PredictiveSalvageController
+from usv_salvage.salvage.mission.settings import settings_fields
 from usv_salvage.salvage.params import EstimatorParams
 from usv_salvage.salvage.terminal import Stage
 from usv_salvage.scenarios.base import Scenario, register_kind
 from usv_salvage.sim import Environment, SensorModel, SimResult, TargetMotion
+from usv_salvage.sim.environment import NO_GUST
 
 _SALVAGE_FIELDS = tuple(f for f in SalvageParams.__dataclass_fields__ if not f.startswith("_"))
+_MISSION_FIELDS = settings_fields()
+CONTROLLERS = ("predictive", "paper")
+DEFAULT_TARGET_RADIUS_M = 0.3
 _ESTIMATOR_FIELDS = tuple(f for f in EstimatorParams.__dataclass_fields__ if not f.startswith("_"))
 
 
@@ -57,11 +71,18 @@ def read_target(scenario: Scenario) -> TargetMotion:
                                      "with the [current])")
         env = scenario.environment
         vx, vy = env.current_x_mps, env.current_y_mps
+        gust = env.gust
     else:
         vx = sec.number("vx_mps", 0.0)
         vy = sec.number("vy_mps", 0.0)
+        gust = NO_GUST
+    sec.number("radius_m", DEFAULT_TARGET_RADIUS_M, positive=True)
     sec.finish()
-    return TargetMotion(x, y, vx, vy)
+    return TargetMotion(x, y, vx, vy, gust)
+
+
+def read_target_radius(scenario: Scenario) -> float:
+    return scenario.section("target").number("radius_m", DEFAULT_TARGET_RADIUS_M, positive=True)
 
 
 def read_sensor(scenario: Scenario) -> SensorModel:
@@ -72,6 +93,8 @@ def read_sensor(scenario: Scenario) -> SensorModel:
         dropout_probability=sec.number("dropout_probability", 0.0, min_value=0.0, max_value=1.0),
         max_range_m=(sec.number("max_range_m", positive=True) if sec.has("max_range_m") else math.inf),
         outlier_probability=sec.number("outlier_probability", 0.0, min_value=0.0, max_value=1.0),
+        fov_rad=sec.number("fov_rad", 2.0 * math.pi, min_value=1e-3, max_value=2.0 * math.pi),
+        fov_centre_rad=sec.number("fov_centre_rad", 0.0, min_value=-math.pi, max_value=math.pi),
     )
     sec.finish()
     return sensor
@@ -94,12 +117,49 @@ def estimator_noise_from_sensor(sensor: SensorModel, ev: dict[str, Any]) -> dict
     return out
 
 
+def read_controller_choice(scenario: Scenario) -> str:
+    """Which STT controller runs: kind "target" is the paper's terminal tracking only."""
+    sec = scenario.section("salvage")
+    default = "predictive" if scenario.kind == "mission" else "paper"
+    choice = sec.string("controller", default, choices=CONTROLLERS)
+    if scenario.kind == "target" and choice != "paper":
+        raise sec.error("controller", "kind 'target' runs the paper's terminal tracking only "
+                                      "(use kind 'mission' for the predictive controller)")
+    return choice
+
+
+def read_mission_settings(scenario: Scenario) -> MissionSettings:
+    """[salvage] of a scenario run by the predictive controller: MissionSettings fields; the
+    perception fields default to the [sensor]'s (the filter is configured for the declared
+    sensor), target_radius_m to [target] radius_m."""
+    sec = scenario.section("salvage")
+    values: dict[str, Any] = {}
+    for key in list(sec.data):
+        if key == "controller":
+            sec.raw(key)
+        elif key in _MISSION_FIELDS:
+            values[key] = sec.raw(key)
+    sec.finish()
+    sensor = read_sensor(scenario)
+    values.setdefault("bearing_std_rad", sensor.bearing_std_rad)
+    values.setdefault("range_std_m", sensor.range_std_m)
+    values.setdefault("sensor_fov_rad", sensor.fov_rad)
+    values.setdefault("sensor_fov_centre_rad", sensor.fov_centre_rad)
+    values.setdefault("target_radius_m", read_target_radius(scenario))
+    try:
+        return MissionSettings(**values)
+    except ParameterError as exc:
+        raise sec.error(exc.field, f"{exc.value!r}: expected {exc.expected}") from None
+
+
 def read_salvage(scenario: Scenario) -> SalvageParams:
     sec = scenario.section("salvage")
     values: dict[str, Any] = {}
     ev: dict[str, Any] = {}
     for key in list(sec.data):
-        if key == "estimator":
+        if key == "controller":
+            sec.raw(key)
+        elif key == "estimator":
             est = sec.section("estimator")
             for ek in list(est.data):
                 if ek in _ESTIMATOR_FIELDS:
@@ -143,17 +203,40 @@ def read_summary_settings(scenario: Scenario) -> float:
     return window
 
 
-def build_controller(scenario: Scenario) -> SalvageController:
+def build_controller(scenario: Scenario) -> SalvageController | PredictiveSalvageController:
+    if read_controller_choice(scenario) == "predictive":
+        return PredictiveSalvageController(scenario.vessel, read_mission_settings(scenario),
+                                           scenario.dt_control_s)
     law, overrides = read_guidance(scenario)
     return SalvageController(scenario.vessel, read_salvage(scenario), scenario.gains, law, overrides)
 
 
+def workspace_radius(scenario: Scenario) -> float:
+    if read_controller_choice(scenario) == "predictive":
+        return read_mission_settings(scenario).workspace_radius_m
+    return read_salvage(scenario).workspace_radius_m
+
+
+def hull_clearance_series(x: np.ndarray, y: np.ndarray, psi: np.ndarray, xt: np.ndarray,
+                          yt: np.ndarray, length_m: float, beam_m: float, radius_m: float
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Gap between the hull rectangle and the target disc at every sample, and whether the
+    target centre is inside the rectangle (vectorised `mission.kernels.hull_disc_clearance`)."""
+    dx, dy = xt - x, yt - y
+    c, s = np.cos(psi), np.sin(psi)
+    xb = c * dx + s * dy
+    yb = -s * dx + c * dy
+    ex = np.maximum(np.abs(xb) - 0.5 * length_m, 0.0)
+    ey = np.maximum(np.abs(yb) - 0.5 * beam_m, 0.0)
+    inside = (np.abs(xb) <= 0.5 * length_m) & (np.abs(yb) <= 0.5 * beam_m)
+    return np.sqrt(ex * ex + ey * ey) - radius_m, inside
+
+
 def _phase_transitions(result: SimResult) -> list[list[Any]]:
     out: list[list[Any]] = [[0.0, "start", str(result.phase[0])]] if len(result.phase) else []
-    phases = result.phase
-    for k in range(1, len(phases)):
-        if phases[k] != phases[k - 1]:
-            out.append([round(float(result.time_s[k]), 3), str(phases[k - 1]), str(phases[k])])
+    phases = np.asarray(result.phase, dtype=object)
+    for k in np.flatnonzero(phases[1:] != phases[:-1]) + 1:
+        out.append([round(float(result.time_s[k]), 3), str(phases[k - 1]), str(phases[k])])
     return out
 
 
@@ -161,21 +244,23 @@ def first_capture_s(t_s: np.ndarray, in_workspace: np.ndarray, window_s: float) 
     """Start of the first stretch of at least `window_s` with the target in the workspace (None if
     there is none): a mission captured once and lost later has a first capture but is not
     `captured` at the end."""
-    # The same rule as `captured` (t_end - t_capture >= window), applied to every stretch.
-    start = None
-    for k, inside in enumerate(in_workspace):
-        if not inside:
-            start = None
-            continue
-        if start is None:
-            start = k
-        if float(t_s[k]) - float(t_s[start]) >= window_s - 1e-9:
-            return float(t_s[start])
-    return None
+    # The same rule as `captured` (t_end - t_capture >= window), applied to every stretch:
+    # stretch starts and ends from the edges of the boolean series, the first long enough wins.
+    inside = np.asarray(in_workspace, dtype=bool)
+    if not inside.any():
+        return None
+    edges = np.diff(np.concatenate(([False], inside, [False])).astype(np.int8))
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1) - 1
+    t = np.asarray(t_s, dtype=float)
+    long_enough = t[ends] - t[starts] >= window_s - 1e-9
+    if not long_enough.any():
+        return None
+    return float(t[starts[int(np.argmax(long_enough))]])
 
 
-def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams, window_s: float
-                   ) -> dict[str, Any]:
+def target_summary(scenario: Scenario, result: SimResult, workspace_radius_m: float, window_s: float,
+                   aux_radius_m: float | None = None) -> dict[str, Any]:
     if result.target_xy_m is None:
         raise ValueError("a target scenario's result has no target track")
     x, y, psi = result.x_m, result.y_m, result.psi_rad
@@ -183,7 +268,7 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
     dx, dy = xt - x, yt - y
     dist = np.hypot(dx, dy)
     yb = -np.sin(psi) * dx + np.cos(psi) * dy
-    r_w = params.workspace_radius_m
+    r_w = float(workspace_radius_m)
     in_ws = (dist <= r_w) & (yb <= 0.0)
     t = result.time_s
     dt = float(t[1] - t[0]) if len(t) > 1 else scenario.dt_control_s
@@ -198,8 +283,11 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
         t_capture = float(t[k])
     captured = bool(captured_now and t_capture is not None and t_end - t_capture >= window_s - 1e-9)
     t_first = first_capture_s(t, in_ws, window_s)
-    hull = bool(any(inside_hull(x[k], y[k], psi[k], xt[k], yt[k], scenario.vessel.length_m,
-                                scenario.vessel.beam_m) for k in range(len(t))))
+    gap, inside = hull_clearance_series(x, y, psi, xt, yt, scenario.vessel.length_m,
+                                        scenario.vessel.beam_m, read_target_radius(scenario))
+    hull = bool(inside.any())
+    touching = gap <= 0.0
+    contacts = int(touching[0]) + int(np.count_nonzero(touching[1:] & ~touching[:-1])) if len(t) else 0
     stage = result.diagnostics.get("stage_code")
     approach_start = None
     if stage is not None:
@@ -211,7 +299,7 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
         "final_distance_m": float(dist[-1]),
         "min_distance_m": float(dist.min()),
         "workspace_radius_m": r_w,
-        "aux_radius_m": params.aux_radius_m,
+        "aux_radius_m": aux_radius_m,
         "hull_length_m": scenario.vessel.length_m,
         "hull_beam_m": scenario.vessel.beam_m,
         "captured": captured,
@@ -221,6 +309,10 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
         "phase_final": str(result.phase[-1]),
         "final_heading_rad": float(wrap_angle(float(psi[-1]))),
         "hull_overlap": hull,
+        "min_hull_clearance_m": float(gap.min()) if len(t) else None,
+        "hull_contacts": contacts,
+        "target_radius_m": read_target_radius(scenario),
+        "controller": read_controller_choice(scenario),
         "approach_start_s": approach_start,
         "first_distance_peak_s": first_peak,
         "final_speed_mps": float(result.u_mps[-1]),
@@ -230,7 +322,7 @@ def target_summary(scenario: Scenario, result: SimResult, params: SalvageParams,
     }
     if scenario.kind == "mission":
         ye = result.diagnostics.get("cross_track_m")
-        rapid = np.array([str(p) == "rapid_approach" for p in result.phase])
+        rapid = np.asarray(result.phase, dtype=object) == "rapid_approach"
         if ye is not None and rapid.any():
             vals = np.abs(ye[rapid])
             vals = vals[np.isfinite(vals)]
@@ -247,8 +339,11 @@ class _TargetKindBase:
     def validate(self, scenario: Scenario) -> None:
         read_target(scenario)
         read_sensor(scenario)
-        read_salvage(scenario)
-        read_guidance(scenario)
+        if read_controller_choice(scenario) == "predictive":
+            read_mission_settings(scenario)
+        else:
+            read_salvage(scenario)
+            read_guidance(scenario)
         read_summary_settings(scenario)
 
     def build(self, scenario: Scenario) -> SalvageController:
@@ -257,10 +352,14 @@ class _TargetKindBase:
     def environment(self, scenario: Scenario) -> Environment:
         env = scenario.environment
         return Environment(env.current_x_mps, env.current_y_mps, target=read_target(scenario),
-                           sensor=read_sensor(scenario))
+                           sensor=read_sensor(scenario), gust=env.gust)
 
     def summarize(self, scenario: Scenario, result: SimResult) -> dict[str, Any]:
-        return target_summary(scenario, result, read_salvage(scenario), read_summary_settings(scenario))
+        aux = None
+        if read_controller_choice(scenario) == "paper":
+            aux = read_salvage(scenario).aux_radius_m
+        return target_summary(scenario, result, workspace_radius(scenario),
+                              read_summary_settings(scenario), aux)
 
 
 @register_kind("target")

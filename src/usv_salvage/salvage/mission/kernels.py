@@ -1,0 +1,1031 @@
+"""Compiled per-cycle kernels of the predictive mission controller (written once: the real-boat
+wrapper's `update` and the compiled mission loop of campaigns both call `mission_step`).
+
+One control period (`mission_step`):
+1. target filter: a constant-velocity Kalman filter of the target's global position and
+   velocity from bearing/range, with a chi-square gate and re-initialisation (as
+   `salvage.estimator.TargetEstimator`, the measurement noise mapped from polar to x/y);
+2. water observer: the boat's velocity through the water is integrated with the vessel model
+   (the model in relative velocities needs no current) from the propeller speeds the controller
+   itself reproduces through `model.actuate_propeller`; what the measured over-ground velocity
+   has on top of it is the water (low-passed over `obs_water_tau_s`). With an exact model this
+   is the current; with an inexact one it also absorbs the model's translational error, which
+   keeps the predictions offset-free (predict with the model, close the loop on measurements);
+3. phase: WAITING (no estimate: stop, or scan when the sensor's field of view is limited) ->
+   RAPID_APPROACH (far: the key-point policy, no planning: no contact is possible) ->
+   TERMINAL_TRACKING (within `terminal_distance_m`: the predictive planner) -> HOLDING (the
+   target in the starboard workspace for `capture_confirm_s`; the planner keeps running);
+   TARGET_LOST after `lost_timeout_s` without a valid observation (stop through the water);
+4. command: the chosen policy (below) gives a desired heading and surge speed, the inner law
+   turns them into propeller speeds through the model.
+
+Policy (`policy_command`), one parametric feedback law used for everything. GOAL(psi_g, d, a):
+go to the pose at which the target sits at (a, -d) in the body frame with heading psi_g, i.e.
+the boat on the line through the goal point with direction psi_g: LOS onto that line (lookahead
+growing with speed) and a speed relative to the target along the line from the along-track
+distance to the goal with a stopping profile min(u_cap, sqrt(2 a_dec e), e / tau_pos) (ahead, or
+astern up to `reverse_speed_mps`), the target velocity fed forward, the relative part scaled by
+the paper's speed-limiting factor 1 - tanh(|psi~| / scale). With psi_g the eq. 18 tangent
+heading of the circle of radius `hold_abeam_m` and a = 0 this IS the paper's stationary
+key-point guidance (the key point is the goal point), which is the reference the planner starts
+from. HOLD(psi, u): hold a heading at a speed through the water (escapes, stopping).
+
+Inner law (`inner_command`): heading -> yaw rate with a stopping profile (rate cap, yaw
+acceleration limit, time constant tau_psi = 4 tau_r: critically damped), yaw rate and surge
+errors -> desired accelerations over tau_r and tau_u, and the propeller speeds that produce them
+solved from the vessel model: the derivative at zero thrust plus each propeller's effect
+(F = k n|n|, the ahead and astern coefficients measured from the model at construction),
+a 2 x 2 solve, yaw first when a propeller saturates. No PID gains: every constant is derived
+from the boat (`settings.derive`).
+
+Planner (`plan`): every `replan_period_s` in the terminal phases, a few candidate policies (the
+previous choice, the key-point reference, its neighbours in psi_g and a, the leeway-aligned
+headings; when none keeps the clearance, the escapes: astern, ahead, turning either way) are
+each rolled out over `horizon_s` through the same policy, inner law, actuator and vessel model
+kernels (the model with the observed water, the target moving at its estimated velocity). Cost:
+time outside the starboard workspace, the target's distance from the hold point in the body
+frame, relative speed, a soft clearance margin and the cost-to-go at the end; constraint: the
+hull rectangle's clearance to the target disc (radius + `uncertainty_sigmas` x the position
+standard deviation) never below `clearance_required_m`, checked with a swept bound between
+prediction steps. The lowest cost wins; if every candidate violates the constraint, the one
+with the largest minimum clearance (the escape the boat can actually make). Rollouts stop as
+soon as their partial cost exceeds the best so far (the costs only grow).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from usv_salvage._jit import njit
+from usv_salvage.angles import wrap_angle
+from usv_salvage.model import actuate_propeller, advance_components, vessel_derivative
+from usv_salvage.params import P_N_MAX
+from usv_salvage.salvage.mission.layout import (
+    CS_CAPT_SINCE,
+    CS_HAS_T,
+    CS_HOLD_PSI,
+    CS_KF_INIT,
+    CS_KF_REJ,
+    CS_KF_SIG,
+    CS_KVX,
+    CS_KVY,
+    CS_KX,
+    CS_KY,
+    CS_LAST_REPLAN,
+    CS_MODE,
+    CS_NL,
+    CS_NR,
+    CS_OBS_INIT,
+    CS_OBS_PSI,
+    CS_OBS_R,
+    CS_OBS_UR,
+    CS_OBS_VR,
+    CS_OBS_WX,
+    CS_OBS_WY,
+    CS_P0,
+    CS_PHASE,
+    CS_PLAN_CMIN,
+    CS_PLAN_COST,
+    CS_PLAN_FEAS,
+    CS_REL_SINCE,
+    CS_REPLANS,
+    CS_ROLLOUTS,
+    CS_SINCE_SEEN,
+    CS_T_PREV,
+    CS_TH_A,
+    CS_TH_D,
+    CS_TH_KIND,
+    CS_TH_PSI,
+    CS_TH_U,
+    KIND_GOAL,
+    KIND_HOLD,
+    MODE_ESCAPE,
+    MODE_PLANNED,
+    MODE_SCAN,
+    MODE_STOP,
+    MODE_TRANSIT,
+    OUT_ALONG,
+    OUT_CAPTURED,
+    OUT_CLEAR_EST,
+    OUT_CROSS,
+    OUT_MODE,
+    OUT_NL,
+    OUT_NR,
+    OUT_PHASE,
+    OUT_PLAN_CMIN,
+    OUT_PLAN_COST,
+    OUT_POS_STD,
+    OUT_PSI_D,
+    OUT_RANGE,
+    OUT_REJECT,
+    OUT_REPLANS,
+    OUT_ROLLOUTS,
+    OUT_SAT,
+    OUT_SEEN,
+    OUT_SINCE_SEEN,
+    OUT_TVX,
+    OUT_TVY,
+    OUT_TX,
+    OUT_TY,
+    OUT_U_D,
+    OUT_WX,
+    OUT_WY,
+    OUT_XB,
+    OUT_YB,
+    PH_HOLDING,
+    PH_LOST,
+    PH_RAPID,
+    PH_TERMINAL,
+    PH_WAITING,
+    Q_A_ACC,
+    Q_A_DEC,
+    Q_ALPHA_R,
+    Q_AST_L,
+    Q_AST_R,
+    Q_B,
+    Q_BAND_HI,
+    Q_BAND_LO,
+    Q_C_COMF,
+    Q_C_REQ,
+    Q_CAPT_CONFIRM,
+    Q_D_RESUME,
+    Q_D_TERM,
+    Q_DA,
+    Q_DPSI,
+    Q_DSTAR,
+    Q_EL_R,
+    Q_EL_U,
+    Q_ER_R,
+    Q_ER_U,
+    Q_EST_ACC,
+    Q_EST_BSTD,
+    Q_EST_FLOOR,
+    Q_EST_GATE,
+    Q_EST_REINIT,
+    Q_EST_RSTD,
+    Q_EST_V0,
+    Q_GO_HEADING,
+    Q_HORIZON,
+    Q_INV00,
+    Q_INV01,
+    Q_INV10,
+    Q_INV11,
+    Q_L,
+    Q_LA_MIN,
+    Q_LA_TIME,
+    Q_LEEWAY_MIN,
+    Q_LOST,
+    Q_NSTEPS,
+    Q_OBS_TAU_W,
+    Q_R_CAP,
+    Q_REL_CONFIRM,
+    Q_REPLAN,
+    Q_RT,
+    Q_RW,
+    Q_SCAN_RATE,
+    Q_SENSOR_LIMITED,
+    Q_SPEED_BLEND,
+    Q_STIFF0,
+    Q_STIFF1,
+    Q_TAIL,
+    Q_TAU_POS,
+    Q_TAU_PSI,
+    Q_TAU_R,
+    Q_TAU_U,
+    Q_U_APP,
+    Q_U_ESC,
+    Q_U_REV,
+    Q_U_TRANSIT,
+    Q_UNC_SIGMAS,
+    Q_W_CLEAR,
+    Q_W_INF,
+    Q_W_OUT,
+    Q_W_POS,
+    Q_W_VEL,
+)
+
+MAX_CANDIDATES = 16
+NEIGHBOURS_PER_PLAN = 2
+BIG = 1e18
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry
+
+
+@njit
+def body_offset(x, y, psi, xt, yt):
+    """Target position in the body frame (x forward, y to port)."""
+    dx = xt - x
+    dy = yt - y
+    c = math.cos(psi)
+    s = math.sin(psi)
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+@njit
+def hull_disc_clearance(xb, yb, length_m, beam_m, radius_m):
+    """Gap between the L x b hull rectangle (centred on the body origin) and a disc of
+    `radius_m` centred at the body-frame point (xb, yb); negative = contact (overlap depth
+    bounded by the disc radius inside the rectangle)."""
+    dx = max(abs(xb) - 0.5 * length_m, 0.0)
+    dy = max(abs(yb) - 0.5 * beam_m, 0.0)
+    return math.sqrt(dx * dx + dy * dy) - radius_m
+
+
+@njit
+def in_starboard_workspace(xb, yb, radius_m):
+    return xb * xb + yb * yb <= radius_m * radius_m and yb <= 0.0
+
+
+@njit
+def in_field_of_view(x, y, psi, xt, yt, fov_rad, centre_rad):
+    """The target's bearing relative to the bow lies within the sensor's field of view."""
+    if fov_rad >= 2.0 * math.pi:
+        return True
+    rel = wrap_angle(math.atan2(yt - y, xt - x) - psi - centre_rad)
+    return abs(rel) <= 0.5 * fov_rad
+
+
+@njit
+def tangent_heading(x, y, xt, yt, radius_m):
+    """Eq. 18: heading of the tangent from the boat to the circle of `radius_m` around the
+    target that leaves the target to starboard (psi_t + pi/2 inside the circle)."""
+    dx = xt - x
+    dy = yt - y
+    l_t = math.sqrt(dx * dx + dy * dy)
+    psi_t = math.atan2(dy, dx)
+    if l_t <= radius_m:
+        return wrap_angle(psi_t + 0.5 * math.pi)
+    return wrap_angle(psi_t + math.asin(radius_m / l_t))
+
+
+# --------------------------------------------------------------------------------------------
+# Target filter (constant-velocity Kalman filter, global frame)
+
+
+@njit
+def kf_reset(cs):
+    for i in range(4):
+        cs[CS_KX + i] = 0.0
+    for i in range(16):
+        cs[CS_P0 + i] = 0.0
+    cs[CS_KF_INIT] = 0.0
+    cs[CS_KF_REJ] = 0.0
+    cs[CS_KF_SIG] = 0.0
+
+
+@njit
+def _measurement(q, ox, oy, bearing, rng):
+    c = math.cos(bearing)
+    s = math.sin(bearing)
+    zx = ox + rng * c
+    zy = oy + rng * s
+    sl2 = q[Q_EST_RSTD] ** 2
+    sb2 = (rng * q[Q_EST_BSTD]) ** 2
+    f2 = q[Q_EST_FLOOR] ** 2
+    r00 = c * c * sl2 + s * s * sb2 + f2
+    r01 = c * s * (sl2 - sb2)
+    r11 = s * s * sl2 + c * c * sb2 + f2
+    return zx, zy, r00, r01, r11
+
+
+@njit
+def _kf_init(cs, q, zx, zy, r00, r01, r11):
+    cs[CS_KX] = zx
+    cs[CS_KY] = zy
+    cs[CS_KVX] = 0.0
+    cs[CS_KVY] = 0.0
+    for i in range(16):
+        cs[CS_P0 + i] = 0.0
+    cs[CS_P0 + 0] = r00
+    cs[CS_P0 + 1] = r01
+    cs[CS_P0 + 4] = r01
+    cs[CS_P0 + 5] = r11
+    v2 = q[Q_EST_V0] ** 2
+    cs[CS_P0 + 10] = v2
+    cs[CS_P0 + 15] = v2
+    cs[CS_KF_INIT] = 1.0
+    cs[CS_KF_REJ] = 0.0
+
+
+@njit
+def kf_predict(cs, q, dt):
+    if cs[CS_KF_INIT] < 0.5 or dt <= 0.0:
+        return
+    cs[CS_KX] += dt * cs[CS_KVX]
+    cs[CS_KY] += dt * cs[CS_KVY]
+    # P <- F P F^T + Q, F = [[I, dt I], [0, I]] (done in place on the 4x4 blocks).
+    P = cs[CS_P0:CS_P0 + 16]
+    # P F^T: column j += dt * column j+2 for j in (0, 1)
+    for i in range(4):
+        P[i * 4 + 0] += dt * P[i * 4 + 2]
+        P[i * 4 + 1] += dt * P[i * 4 + 3]
+    # F (P F^T): row i += dt * row i+2 for i in (0, 1)
+    for j in range(4):
+        P[0 * 4 + j] += dt * P[2 * 4 + j]
+        P[1 * 4 + j] += dt * P[3 * 4 + j]
+    qa = q[Q_EST_ACC] ** 2
+    dt2 = dt * dt
+    for i in range(2):
+        P[i * 4 + i] += 0.25 * dt2 * dt2 * qa
+        P[i * 4 + i + 2] += 0.5 * dt2 * dt * qa
+        P[(i + 2) * 4 + i] += 0.5 * dt2 * dt * qa
+        P[(i + 2) * 4 + i + 2] += dt2 * qa
+
+
+@njit
+def kf_update(cs, q, ox, oy, bearing, rng):
+    """Fuse one global bearing/range observation; False if the gate rejected it."""
+    zx, zy, r00, r01, r11 = _measurement(q, ox, oy, bearing, rng)
+    if cs[CS_KF_INIT] < 0.5:
+        _kf_init(cs, q, zx, zy, r00, r01, r11)
+        return True
+    P = cs[CS_P0:CS_P0 + 16]
+    iy0 = zx - cs[CS_KX]
+    iy1 = zy - cs[CS_KY]
+    s00 = P[0] + r00
+    s01 = P[1] + r01
+    s10 = P[4] + r01
+    s11 = P[5] + r11
+    det = s00 * s11 - s01 * s10
+    if not det > 0.0:
+        _kf_init(cs, q, zx, zy, r00, r01, r11)
+        return True
+    i00 = s11 / det
+    i01 = -s01 / det
+    i10 = -s10 / det
+    i11 = s00 / det
+    d2 = iy0 * (i00 * iy0 + i01 * iy1) + iy1 * (i10 * iy0 + i11 * iy1)
+    sig = math.sqrt(max(d2, 0.0))
+    cs[CS_KF_SIG] = sig
+    if sig > q[Q_EST_GATE]:
+        cs[CS_KF_REJ] += 1.0
+        if cs[CS_KF_REJ] >= q[Q_EST_REINIT] - 0.5:
+            _kf_init(cs, q, zx, zy, r00, r01, r11)
+            return True
+        return False
+    cs[CS_KF_REJ] = 0.0
+    # K = P H^T S^-1 (4 x 2): P's first two columns times S^-1.
+    K = np.empty(8)
+    for i in range(4):
+        a = P[i * 4 + 0]
+        b = P[i * 4 + 1]
+        K[i * 2 + 0] = a * i00 + b * i10
+        K[i * 2 + 1] = a * i01 + b * i11
+    for i in range(4):
+        cs[CS_KX + i] += K[i * 2 + 0] * iy0 + K[i * 2 + 1] * iy1
+    # Joseph form: P = (I - K H) P (I - K H)^T + K R K^T.
+    A = np.empty(16)
+    for i in range(4):
+        for j in range(4):
+            a = 1.0 if i == j else 0.0
+            if j == 0:
+                a -= K[i * 2 + 0]
+            elif j == 1:
+                a -= K[i * 2 + 1]
+            A[i * 4 + j] = a
+    T = np.empty(16)
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += A[i * 4 + k] * P[k * 4 + j]
+            T[i * 4 + j] = acc
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += T[i * 4 + k] * A[j * 4 + k]
+            ki0 = K[i * 2 + 0]
+            ki1 = K[i * 2 + 1]
+            kj0 = K[j * 2 + 0]
+            kj1 = K[j * 2 + 1]
+            acc += ki0 * (r00 * kj0 + r01 * kj1) + ki1 * (r01 * kj0 + r11 * kj1)
+            P[i * 4 + j] = acc
+    return True
+
+
+@njit
+def kf_position_std(cs):
+    return math.sqrt(max(0.5 * (cs[CS_P0 + 0] + cs[CS_P0 + 5]), 0.0))
+
+
+# --------------------------------------------------------------------------------------------
+# Water observer
+
+
+@njit
+def stiffness_substeps(q, speed_mps, h_s):
+    """RK4 sub-steps for a step h_s: |lambda h| <= 2 for the model's stiffest mode at this
+    speed through the water (lambda = stiffness0 + stiffness1 |u|, fitted from the model's
+    Jacobian), inside RK4's stability interval (2.79) with a margin."""
+    lam = q[Q_STIFF0] + q[Q_STIFF1] * abs(speed_mps)
+    n = int(math.ceil(0.5 * lam * h_s))
+    return min(max(n, 1), 20)
+
+
+@njit
+def observer_step(cs, q, p, psi, u, v, r, dt):
+    """Advance the through-water velocity with the model under the propeller speeds of the last
+    period, then low-pass what the measured velocity has on top of it as the water velocity."""
+    if cs[CS_OBS_INIT] < 0.5:
+        cs[CS_OBS_UR] = u
+        cs[CS_OBS_VR] = v
+        cs[CS_OBS_WX] = 0.0
+        cs[CS_OBS_WY] = 0.0
+        cs[CS_OBS_PSI] = psi
+        cs[CS_OBS_R] = r
+        cs[CS_OBS_INIT] = 1.0
+        return
+    if dt > 0.0:
+        n_sub = stiffness_substeps(q, cs[CS_OBS_UR], dt)
+        _x, _y, _psi, ur, vr, _r = advance_components(
+            0.0, 0.0, cs[CS_OBS_PSI], cs[CS_OBS_UR], cs[CS_OBS_VR], cs[CS_OBS_R],
+            cs[CS_NL], cs[CS_NR], p, 0.0, 0.0, dt, n_sub)
+        if math.isfinite(ur) and math.isfinite(vr):
+            cs[CS_OBS_UR] = ur
+            cs[CS_OBS_VR] = vr
+        else:
+            cs[CS_OBS_UR] = u
+            cs[CS_OBS_VR] = v
+        c = math.cos(psi)
+        s = math.sin(psi)
+        eu = u - cs[CS_OBS_UR]
+        ev = v - cs[CS_OBS_VR]
+        wx = c * eu - s * ev
+        wy = s * eu + c * ev
+        a = dt / (q[Q_OBS_TAU_W] + dt)
+        cs[CS_OBS_WX] += a * (wx - cs[CS_OBS_WX])
+        cs[CS_OBS_WY] += a * (wy - cs[CS_OBS_WY])
+    cs[CS_OBS_PSI] = psi
+    cs[CS_OBS_R] = r
+
+
+# --------------------------------------------------------------------------------------------
+# Policy and inner law
+
+
+@njit
+def _profile(e_m, cap_mps, decel_mps2, tau_s):
+    """Speed from which the boat can stop within |e| at decel, linear near zero, capped."""
+    d = abs(e_m)
+    mag = min(cap_mps, math.sqrt(2.0 * decel_mps2 * d), d / tau_s)
+    return mag if e_m >= 0.0 else -mag
+
+
+@njit
+def policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, xt, yt, vtx, vty, wx, wy, q):
+    """(psi_d, desired surge acceleration, desired surge speed (report), cross-track error,
+    along-track error) of one policy.
+
+    GOAL: a desired velocity relative to the target from the goal geometry (along the goal
+    line: the stopping profile of the along-track distance, astern at most reverse_speed;
+    across: LOS-like, the along speed times y_e / lookahead, plus a slow creep so that a
+    lateral offset is corrected at the goal too), capped at th_u. The boat has no lateral
+    thrust, so the velocity is steered with the thrust axis: the heading is the preferred one
+    (the desired relative course while moving, the goal heading when slow) tilted towards the
+    velocity error across it, by atan(error / (approach speed + |error along| + |desired
+    speed|)): a crab-angle correction at speed, a turn into a sideways slide at rest; the surge
+    acceleration is the desired acceleration projected on the actual heading."""
+    c = math.cos(psi)
+    s = math.sin(psi)
+    tau = q[Q_TAU_U]
+    u_w = wx * c + wy * s                     # water velocity along the heading
+    if kind == KIND_HOLD:
+        a_u = (u_w + th_u - u) / tau
+        a_u = max(a_u, (u_w - q[Q_U_REV] - u) / tau)
+        return th_psi, a_u, u_w + th_u, 0.0, 0.0
+    cg = math.cos(th_psi)
+    sg = math.sin(th_psi)
+    gx = xt - (th_a * cg + th_d * sg)
+    gy = yt - (th_a * sg - th_d * cg)
+    ex = gx - x
+    ey = gy - y
+    e_a = ex * cg + ey * sg               # > 0: the goal is ahead along the line
+    y_e = ex * sg - ey * cg               # > 0: the boat is left of the line
+    u_a = max(_profile(e_a, th_u, q[Q_A_DEC], q[Q_TAU_POS]), -q[Q_U_REV])
+    # boat velocity over ground and relative to the target
+    ux = u * c - v * s
+    uy = u * s + v * c
+    rel = math.sqrt((ux - vtx) ** 2 + (uy - vty) ** 2)
+    delta = max(q[Q_LA_MIN], rel * q[Q_LA_TIME])
+    u_l = -abs(u_a) * y_e / delta + _profile(-y_e, q[Q_U_REV], q[Q_A_DEC], q[Q_TAU_POS])
+    mag = math.sqrt(u_a * u_a + u_l * u_l)
+    if mag > th_u:
+        u_a *= th_u / mag
+        u_l *= th_u / mag
+        mag = th_u
+    # desired velocity over ground
+    vdx = vtx + u_a * cg - u_l * sg
+    vdy = vty + u_a * sg + u_l * cg
+    # preferred heading: the course of the desired relative motion (bow first when going ahead,
+    # stern first when backing), the goal heading when slow
+    if u_a >= 0.0:
+        chi = math.atan2(u_l, u_a)
+    else:
+        chi = math.atan2(-u_l, -u_a)
+    wgt = min(mag / q[Q_SPEED_BLEND], 1.0)
+    psi_pref = wrap_angle(th_psi + wgt * chi)
+    cp = math.cos(psi_pref)
+    sp = math.sin(psi_pref)
+    dvx = vdx - ux
+    dvy = vdy - uy
+    par = dvx * cp + dvy * sp
+    perp = -dvx * sp + dvy * cp
+    sgn = 1.0 if par >= 0.0 else -1.0
+    tilt = math.atan2(sgn * perp, q[Q_U_APP] + abs(par) + mag)
+    psi_d = wrap_angle(psi_pref + tilt)
+    a_u = (dvx * c + dvy * s) / tau
+    a_u = max(a_u, (u_w - q[Q_U_REV] - u) / tau)      # never astern faster than reverse_speed
+    return psi_d, a_u, vdx * c + vdy * s, y_e, e_a
+
+
+@njit
+def inner_command(psi_d, a_u, psi, u, v, r, n_l_now, n_r_now, dt, wx, wy, q, p):
+    """Propeller speeds that make the model turn to psi_d with surge acceleration a_u (see the
+    module docstring)."""
+    e = wrap_angle(psi_d - psi)
+    mag = min(q[Q_R_CAP], math.sqrt(2.0 * q[Q_ALPHA_R] * abs(e)), abs(e) / q[Q_TAU_PSI])
+    r_d = mag if e >= 0.0 else -mag
+    a_r = min(max((r_d - r) / q[Q_TAU_R], -q[Q_ALPHA_R]), q[Q_ALPHA_R])
+    # Surge: at most the planned fraction of what the thrust can do (headroom for yaw); no
+    # acceleration away from rest along a heading still far from the desired one (turn first,
+    # then go: at speed a turn of this hull swings its velocity into sideslip).
+    k_go = max(0.0, 1.0 - abs(e) / q[Q_GO_HEADING])
+    if (a_u > 0.0 and u >= 0.0) or (a_u < 0.0 and u <= 0.0):
+        a_u *= k_go
+    a_u = min(max(a_u, -q[Q_A_ACC]), q[Q_A_ACC])
+    f = vessel_derivative(psi, u, v, r, 0.0, 0.0, p, wx, wy)
+    bu = a_u - f[3]
+    br = a_r - f[5]
+    # Effect of g = n|n| (ahead units) of each propeller on (du, dr): columns el, er.
+    gl = q[Q_INV00] * bu + q[Q_INV01] * br
+    gr = q[Q_INV10] * bu + q[Q_INV11] * br
+    # A propeller astern is weaker by its astern ratio: re-solve with the right columns.
+    al = 1.0 if gl >= 0.0 else q[Q_AST_L]
+    ar = 1.0 if gr >= 0.0 else q[Q_AST_R]
+    if al != 1.0 or ar != 1.0:
+        m00 = q[Q_EL_U] * al
+        m01 = q[Q_ER_U] * ar
+        m10 = q[Q_EL_R] * al
+        m11 = q[Q_ER_R] * ar
+        det = m00 * m11 - m01 * m10
+        if det != 0.0:
+            xl = (m11 * bu - m01 * br) / det
+            xr = (-m10 * bu + m00 * br) / det
+            if (xl >= 0.0) == (gl >= 0.0) and (xr >= 0.0) == (gr >= 0.0):
+                gl = xl * al
+                gr = xr * ar
+    # What the propellers can reach within this step (saturation, lag, rate limit: the actuator
+    # kernel itself), as a box in g: yaw first, then surge, inside that box.
+    lo_nl = actuate_propeller(-p[P_N_MAX], n_l_now, p, dt)
+    hi_nl = actuate_propeller(p[P_N_MAX], n_l_now, p, dt)
+    lo_nr = actuate_propeller(-p[P_N_MAX], n_r_now, p, dt)
+    hi_nr = actuate_propeller(p[P_N_MAX], n_r_now, p, dt)
+    lo_l = _g_of(lo_nl, q[Q_AST_L])
+    hi_l = _g_of(hi_nl, q[Q_AST_L])
+    lo_r = _g_of(lo_nr, q[Q_AST_R])
+    hi_r = _g_of(hi_nr, q[Q_AST_R])
+    sat = False
+    if gl > hi_l or gl < lo_l or gr > hi_r or gr < lo_r:
+        sat = True
+        # Keep the yaw row exact if possible: move along the direction that changes surge only.
+        dl = q[Q_ER_R]
+        dr = -q[Q_EL_R]
+        t_lo = -BIG
+        t_hi = BIG
+        if dl != 0.0:
+            a1 = (lo_l - gl) / dl
+            a2 = (hi_l - gl) / dl
+            t_lo = max(t_lo, min(a1, a2))
+            t_hi = min(t_hi, max(a1, a2))
+        elif gl > hi_l or gl < lo_l:
+            t_lo = BIG
+        if dr != 0.0:
+            a1 = (lo_r - gr) / dr
+            a2 = (hi_r - gr) / dr
+            t_lo = max(t_lo, min(a1, a2))
+            t_hi = min(t_hi, max(a1, a2))
+        elif gr > hi_r or gr < lo_r:
+            t_lo = BIG
+        if t_lo <= t_hi:
+            t = min(max(0.0, t_lo), t_hi)
+            gl = gl + t * dl
+            gr = gr + t * dr
+            gl = min(max(gl, lo_l), hi_l)
+            gr = min(max(gr, lo_r), hi_r)
+        else:
+            # The yaw demand itself is out of reach this step: the corner of the box that comes
+            # closest to it (all the differential thrust there is, in the right sense).
+            if (q[Q_EL_R] * gl + q[Q_ER_R] * gr) >= (q[Q_EL_R] * 0.5 * (lo_l + hi_l)
+                                                      + q[Q_ER_R] * 0.5 * (lo_r + hi_r)):
+                gl = lo_l if q[Q_EL_R] < 0.0 else hi_l
+                gr = hi_r if q[Q_ER_R] > 0.0 else lo_r
+            else:
+                gl = hi_l if q[Q_EL_R] < 0.0 else lo_l
+                gr = lo_r if q[Q_ER_R] > 0.0 else hi_r
+    n_l = _n_of(gl, q[Q_AST_L])
+    n_r = _n_of(gr, q[Q_AST_R])
+    return (_command_for(n_l, n_l_now, p, dt), _command_for(n_r, n_r_now, p, dt), sat)
+
+
+@njit
+def _g_of(n, astern_ratio):
+    """Thrust in ahead units of n|n| (astern weaker by its ratio): monotone in n."""
+    return n * n if n >= 0.0 else -astern_ratio * n * n
+
+
+@njit
+def _n_of(g, astern_ratio):
+    return math.sqrt(g) if g >= 0.0 else -math.sqrt(-g / astern_ratio)
+
+
+@njit
+def _command_for(n_target, n_now, p, dt):
+    """The command whose actuator response after dt is n_target (within the reachable range):
+    the actuator is linear in the command there (a first-order lag, or none), so one probe of
+    the kernel gives its gain."""
+    n_max = p[P_N_MAX]
+    eps = 1e-3 * n_max
+    probe = actuate_propeller(n_now + eps, n_now, p, dt) - n_now
+    gain = probe / eps
+    if gain >= 1.0 - 1e-9 or gain <= 1e-6:
+        cmd = n_target
+    else:
+        cmd = n_now + (n_target - n_now) / gain
+    return min(max(cmd, -n_max), n_max)
+
+
+# --------------------------------------------------------------------------------------------
+# Planner
+
+
+@njit
+def _running_cost(xb, yb, rel_speed, c, q):
+    """Cost rate (per second) of one predicted state."""
+    half = 0.5 * (q[Q_BAND_HI] - q[Q_BAND_LO])
+    ex = xb / half
+    ey = (-yb - q[Q_DSTAR]) / half
+    cost = q[Q_W_POS] * (ex * ex + ey * ey)
+    if not in_starboard_workspace(xb, yb, q[Q_RW]):
+        cost += q[Q_W_OUT]
+    sv = rel_speed / q[Q_U_APP]
+    cost += q[Q_W_VEL] * sv * sv
+    span = q[Q_C_COMF] - q[Q_C_REQ]
+    if c < q[Q_C_COMF] and span > 0.0:
+        z = (q[Q_C_COMF] - c) / span
+        cost += q[Q_W_CLEAR] * z * z
+    return cost
+
+
+@njit
+def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, xt, yt, vtx, vty,
+            wx, wy, radius_m, q, p, bound):
+    """Predicted (objective, minimum clearance, completed) of one candidate policy."""
+    n_steps = int(q[Q_NSTEPS])
+    h = q[Q_HORIZON] / n_steps
+    L = q[Q_L]
+    B = q[Q_B]
+    half_diag = 0.5 * math.sqrt(L * L + B * B)
+    c_req = q[Q_C_REQ]
+    xb, yb = body_offset(x, y, psi, xt, yt)
+    c_prev = hull_disc_clearance(xb, yb, L, B, radius_m)
+    cmin = c_prev
+    cost = 0.0
+    pen = q[Q_W_INF] * max(0.0, c_req - cmin)
+    for _k in range(n_steps):
+        psi_d, a_u, _ud, _ye, _ea = policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v,
+                                                   xt, yt, vtx, vty, wx, wy, q)
+        cmd_l, cmd_r, _sat = inner_command(psi_d, a_u, psi, u, v, r, n_l, n_r, h, wx, wy, q, p)
+        n_l = actuate_propeller(cmd_l, n_l, p, h)
+        n_r = actuate_propeller(cmd_r, n_r, p, h)
+        n_sub = stiffness_substeps(q, u - (wx * math.cos(psi) + wy * math.sin(psi)), h)
+        x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, wx, wy, h, n_sub)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi) and math.isfinite(u)
+                and math.isfinite(v) and math.isfinite(r)):
+            return BIG, -BIG, False
+        xt += vtx * h
+        yt += vty * h
+        xb, yb = body_offset(x, y, psi, xt, yt)
+        c = hull_disc_clearance(xb, yb, L, B, radius_m)
+        # Swept bound between the two samples: no hull point moves faster relative to the
+        # target than |v_boat - v_target| + |r| x half-diagonal.
+        cs_ = math.cos(psi)
+        sn_ = math.sin(psi)
+        rvx = u * cs_ - v * sn_ - vtx
+        rvy = u * sn_ + v * cs_ - vty
+        rel = math.sqrt(rvx * rvx + rvy * rvy)
+        c_lb = min(c, c_prev) - 0.5 * h * (rel + abs(r) * half_diag)
+        if c_lb < cmin:
+            cmin = c_lb
+            pen = q[Q_W_INF] * max(0.0, c_req - cmin)
+        c_prev = c
+        cost += h * _running_cost(xb, yb, rel, c, q)
+        if cost + pen >= bound:
+            return cost + pen, cmin, False
+    # Cost-to-go: the final state held for tail_s, plus the time still needed to reach the
+    # hold circle on the starboard side at the approach speed.
+    dist = math.sqrt((xt - x) ** 2 + (yt - y) ** 2)
+    ttg = abs(dist - q[Q_DSTAR]) / q[Q_U_APP]
+    if yb > 0.0:
+        ttg += math.pi * q[Q_DSTAR] / q[Q_U_APP]
+    cost += q[Q_TAIL] * _running_cost(xb, yb, rel, c, q) + q[Q_W_OUT] * ttg
+    return cost + pen, cmin, True
+
+
+@njit
+def _nominal_heading(x, y, xt, yt, q):
+    return tangent_heading(x, y, xt, yt, q[Q_DSTAR])
+
+
+@njit
+def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m):
+    """Choose the policy for the next period(s): see the module docstring."""
+    cand = np.empty((MAX_CANDIDATES, 5))
+    n = 0
+    d_star = q[Q_DSTAR]
+    u_cap = q[Q_U_APP]
+    # 1. the previous choice (warm start), if it was a goal policy
+    if cs[CS_TH_KIND] == KIND_GOAL and cs[CS_REPLANS] > 0.0:
+        cand[n, 0] = KIND_GOAL
+        cand[n, 1] = cs[CS_TH_PSI]
+        cand[n, 2] = cs[CS_TH_D]
+        cand[n, 3] = cs[CS_TH_A]
+        cand[n, 4] = u_cap
+        n += 1
+    # 2. the key-point reference
+    psi_kp = _nominal_heading(x, y, xt, yt, q)
+    cand[n, 0] = KIND_GOAL
+    cand[n, 1] = psi_kp
+    cand[n, 2] = d_star
+    cand[n, 3] = 0.0
+    cand[n, 4] = u_cap
+    n += 1
+    # 3. neighbours of the warm start (or of the reference): two per re-plan, in turn
+    base = 0
+    nb = np.empty((8, 4))
+    m = 0
+    for sgn in (-1.0, 1.0):
+        nb[m, 0] = wrap_angle(cand[base, 1] + sgn * q[Q_DPSI])
+        nb[m, 1] = cand[base, 2]
+        nb[m, 2] = cand[base, 3]
+        m += 1
+        nb[m, 0] = cand[base, 1]
+        nb[m, 1] = cand[base, 2]
+        nb[m, 2] = cand[base, 3] + sgn * q[Q_DA]
+        m += 1
+    # 4. leeway-aligned hold headings: the target's drift through the water along the hull
+    lx = vtx - wx
+    ly = vty - wy
+    if math.sqrt(lx * lx + ly * ly) > q[Q_LEEWAY_MIN]:
+        course = math.atan2(ly, lx)
+        for off in (0.0, math.pi):
+            nb[m, 0] = wrap_angle(course + off)
+            nb[m, 1] = d_star
+            nb[m, 2] = 0.0
+            m += 1
+    # the warm start re-centred (a = 0) when it has an along offset
+    if cand[base, 3] != 0.0:
+        nb[m, 0] = cand[base, 1]
+        nb[m, 1] = d_star
+        nb[m, 2] = 0.0
+        m += 1
+    first = int(cs[CS_REPLANS]) * NEIGHBOURS_PER_PLAN
+    for j in range(min(NEIGHBOURS_PER_PLAN, m)):
+        i = (first + j) % m
+        cand[n, 0] = KIND_GOAL
+        cand[n, 1] = nb[i, 0]
+        cand[n, 2] = nb[i, 1]
+        cand[n, 3] = nb[i, 2]
+        cand[n, 4] = u_cap
+        n += 1
+    n_goal = n
+    best = BIG
+    best_i = -1
+    best_cmin = -BIG
+    best_feas = False
+    # the escape with the largest clearance, in case nothing is feasible
+    safest_i = -1
+    safest_c = -BIG
+    rollouts = 0
+    c_req = q[Q_C_REQ]
+    for i in range(n_goal):
+        obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
+                                  x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], xt, yt, vtx, vty,
+                                  wx, wy, radius_m, q, p, best)
+        rollouts += 1
+        if done and obj < best:
+            best = obj
+            best_i = i
+            best_cmin = cmin
+            best_feas = cmin >= c_req
+        if cmin > safest_c:
+            safest_c = cmin
+            safest_i = i
+    if not best_feas:
+        # Escapes: astern, ahead, turning in place either way (from the present heading).
+        n = n_goal
+        for k in range(4):
+            cand[n, 0] = KIND_HOLD
+            cand[n, 2] = 0.0
+            cand[n, 3] = 0.0
+            if k == 0:
+                cand[n, 1] = psi
+                cand[n, 4] = -q[Q_U_REV]
+            elif k == 1:
+                cand[n, 1] = psi
+                cand[n, 4] = q[Q_U_ESC]
+            else:
+                cand[n, 1] = wrap_angle(psi + (0.5 * math.pi if k == 2 else -0.5 * math.pi))
+                cand[n, 4] = 0.0
+            n += 1
+        for i in range(n_goal, n):
+            obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
+                                      x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], xt, yt, vtx, vty,
+                                      wx, wy, radius_m, q, p, BIG)
+            rollouts += 1
+            if cmin >= c_req and obj < best:
+                best = obj
+                best_i = i
+                best_cmin = cmin
+                best_feas = True
+            if cmin > safest_c:
+                safest_c = cmin
+                safest_i = i
+        if not best_feas:
+            best_i = safest_i
+            best_cmin = safest_c
+    if best_i < 0:
+        best_i = 0
+    cs[CS_TH_KIND] = cand[best_i, 0]
+    cs[CS_TH_PSI] = cand[best_i, 1]
+    cs[CS_TH_D] = cand[best_i, 2]
+    cs[CS_TH_A] = cand[best_i, 3]
+    cs[CS_TH_U] = cand[best_i, 4]
+    cs[CS_LAST_REPLAN] = t
+    cs[CS_REPLANS] += 1.0
+    cs[CS_ROLLOUTS] += rollouts
+    cs[CS_PLAN_COST] = best if best < BIG else -1.0
+    cs[CS_PLAN_CMIN] = best_cmin
+    cs[CS_PLAN_FEAS] = 1.0 if best_feas else 0.0
+    cs[CS_MODE] = MODE_ESCAPE if cand[best_i, 0] == KIND_HOLD else MODE_PLANNED
+
+
+# --------------------------------------------------------------------------------------------
+# One control period
+
+
+@njit
+def _set_phase(cs, phase):
+    if cs[CS_PHASE] != phase:
+        cs[CS_PHASE] = phase
+        cs[CS_CAPT_SINCE] = -1.0
+        cs[CS_REL_SINCE] = -1.0
+        return True
+    return False
+
+
+@njit
+def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, dt, out):
+    """One control period (see the module docstring). `has_meas`: a valid observation (global
+    bearing, range from the body origin) came this period; the caller has validated it."""
+    # 1. target filter
+    kf_predict(cs, q, dt)
+    seen = False
+    reject = 0.0
+    if has_meas:
+        if cs[CS_SINCE_SEEN] > q[Q_LOST]:
+            kf_reset(cs)
+        if kf_update(cs, q, x, y, bearing_g, range_m):
+            seen = True
+        else:
+            reject = 5.0
+    cs[CS_SINCE_SEEN] = 0.0 if seen else cs[CS_SINCE_SEEN] + dt
+    has_est = cs[CS_KF_INIT] > 0.5 and cs[CS_SINCE_SEEN] <= q[Q_LOST] + 1e-9
+    # 2. water observer
+    observer_step(cs, q, p, psi, u, v, r, dt)
+    wx = cs[CS_OBS_WX]
+    wy = cs[CS_OBS_WY]
+    xt = cs[CS_KX]
+    yt = cs[CS_KY]
+    vtx = cs[CS_KVX]
+    vty = cs[CS_KVY]
+    dist = math.sqrt((xt - x) ** 2 + (yt - y) ** 2)
+    xb, yb = body_offset(x, y, psi, xt, yt)
+    captured = has_est and in_starboard_workspace(xb, yb, q[Q_RW])
+    sig = kf_position_std(cs)
+    radius = q[Q_RT] + q[Q_UNC_SIGMAS] * sig
+    # 3. phase
+    ph = cs[CS_PHASE]
+    if not has_est:
+        if ph != PH_WAITING and ph != PH_LOST:
+            _set_phase(cs, PH_LOST)
+            cs[CS_HOLD_PSI] = psi
+    elif ph == PH_WAITING or ph == PH_LOST:
+        if dist > q[Q_D_TERM]:
+            _set_phase(cs, PH_RAPID)
+        else:
+            _set_phase(cs, PH_TERMINAL)
+            cs[CS_LAST_REPLAN] = -BIG
+            cs[CS_REPLANS] = 0.0
+    elif ph == PH_RAPID:
+        if dist <= q[Q_D_TERM]:
+            _set_phase(cs, PH_TERMINAL)
+            cs[CS_LAST_REPLAN] = -BIG
+            cs[CS_REPLANS] = 0.0
+    else:
+        if dist > q[Q_D_RESUME]:
+            _set_phase(cs, PH_RAPID)
+        elif ph == PH_TERMINAL:
+            if captured:
+                if cs[CS_CAPT_SINCE] < 0.0:
+                    cs[CS_CAPT_SINCE] = t
+                if t - cs[CS_CAPT_SINCE] >= q[Q_CAPT_CONFIRM] - 1e-9:
+                    _set_phase(cs, PH_HOLDING)
+            else:
+                cs[CS_CAPT_SINCE] = -1.0
+        elif ph == PH_HOLDING:
+            if not captured:
+                if cs[CS_REL_SINCE] < 0.0:
+                    cs[CS_REL_SINCE] = t
+                if t - cs[CS_REL_SINCE] >= q[Q_REL_CONFIRM] - 1e-9:
+                    _set_phase(cs, PH_TERMINAL)
+            else:
+                cs[CS_REL_SINCE] = -1.0
+    ph = cs[CS_PHASE]
+    # 4. command
+    cross = 0.0
+    along = 0.0
+    sat = False
+    if ph == PH_WAITING:
+        if q[Q_SENSOR_LIMITED] > 0.5:
+            # Turn in place at the scan rate to sweep the field of view over the water.
+            cs[CS_MODE] = MODE_SCAN
+            psi_d = wrap_angle(psi + q[Q_SCAN_RATE] * q[Q_TAU_PSI])
+            u_w = wx * math.cos(psi) + wy * math.sin(psi)
+            u_d = u_w
+            cmd_l, cmd_r, sat = inner_command(psi_d, (u_w - u) / q[Q_TAU_U], psi, u, v, r,
+                                              cs[CS_NL], cs[CS_NR], dt, wx, wy, q, p)
+        else:
+            cs[CS_MODE] = MODE_STOP
+            psi_d = psi
+            u_d = 0.0
+            cmd_l = 0.0
+            cmd_r = 0.0
+    elif ph == PH_LOST:
+        cs[CS_MODE] = MODE_STOP
+        psi_d, a_u, u_d, _c, _a = policy_command(KIND_HOLD, cs[CS_HOLD_PSI], 0.0, 0.0, 0.0, x, y, psi,
+                                                 u, v, xt, yt, vtx, vty, wx, wy, q)
+        cmd_l, cmd_r, sat = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL], cs[CS_NR], dt,
+                                          wx, wy, q, p)
+    else:
+        if ph == PH_RAPID:
+            cs[CS_MODE] = MODE_TRANSIT
+            cs[CS_TH_KIND] = KIND_GOAL
+            cs[CS_TH_PSI] = _nominal_heading(x, y, xt, yt, q)
+            cs[CS_TH_D] = q[Q_DSTAR]
+            cs[CS_TH_A] = 0.0
+            cs[CS_TH_U] = q[Q_U_TRANSIT]
+        elif t - cs[CS_LAST_REPLAN] >= q[Q_REPLAN] - 1e-9:
+            plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius)
+        psi_d, a_u, u_d, cross, along = policy_command(cs[CS_TH_KIND], cs[CS_TH_PSI], cs[CS_TH_D],
+                                                       cs[CS_TH_A], cs[CS_TH_U], x, y, psi, u, v,
+                                                       xt, yt, vtx, vty, wx, wy, q)
+        cmd_l, cmd_r, sat = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL], cs[CS_NR], dt,
+                                          wx, wy, q, p)
+    # 5. the propellers as the actuators will have them (for the observer and the planner)
+    cs[CS_NL] = actuate_propeller(cmd_l, cs[CS_NL], p, dt)
+    cs[CS_NR] = actuate_propeller(cmd_r, cs[CS_NR], p, dt)
+    out[OUT_NL] = cmd_l
+    out[OUT_NR] = cmd_r
+    out[OUT_SAT] = 1.0 if sat else 0.0
+    out[OUT_PSI_D] = psi_d
+    out[OUT_U_D] = u_d
+    out[OUT_PHASE] = ph
+    out[OUT_SEEN] = 1.0 if seen else 0.0
+    out[OUT_REJECT] = reject
+    out[OUT_SINCE_SEEN] = min(cs[CS_SINCE_SEEN], 1e9)
+    out[OUT_TX] = xt
+    out[OUT_TY] = yt
+    out[OUT_TVX] = vtx
+    out[OUT_TVY] = vty
+    out[OUT_RANGE] = dist
+    out[OUT_XB] = xb
+    out[OUT_YB] = yb
+    out[OUT_CAPTURED] = 1.0 if captured else 0.0
+    out[OUT_WX] = wx
+    out[OUT_WY] = wy
+    out[OUT_CROSS] = cross
+    out[OUT_ALONG] = along
+    out[OUT_MODE] = cs[CS_MODE]
+    out[OUT_PLAN_CMIN] = min(cs[CS_PLAN_CMIN], 1e9)
+    out[OUT_PLAN_COST] = cs[CS_PLAN_COST]
+    out[OUT_REPLANS] = cs[CS_REPLANS]
+    out[OUT_ROLLOUTS] = cs[CS_ROLLOUTS]
+    out[OUT_CLEAR_EST] = hull_disc_clearance(xb, yb, q[Q_L], q[Q_B], q[Q_RT]) if has_est else 1e9
+    out[OUT_POS_STD] = sig
+    cs[CS_T_PREV] = t
+    cs[CS_HAS_T] = 1.0
