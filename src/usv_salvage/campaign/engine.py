@@ -301,13 +301,15 @@ def run_campaign(
     scheduler: str | None = None,
     chunk_size: int | None = None,
     progress: bool = True,
+    boat: str | None = None,
 ) -> CampaignResult:
     """Run (or resume) a campaign of `n_runs` randomised runs; write parts, table and summary.
 
     workers: local pool size (default: number of CPUs; 0 = in this process, no pool). With a
         `scheduler` ("local" = a LocalCluster of `workers` processes, or a Dask scheduler
         address like "tcp://127.0.0.1:8786"), runs go to Dask instead.
-    run_fn: default `runners.default_run_fn(ranges)` (the mission scenario).
+    run_fn: default `runners.default_run_fn(ranges, boat)` (the mission scenario, on `boat` if
+        given: a boat preset name, a DIR written by `onboard`, or a boat.toml).
     """
     from usv_salvage.campaign.runners import default_run_fn
     from usv_salvage.progress import progress_bar
@@ -317,7 +319,9 @@ def run_campaign(
     if not isinstance(ranges, Ranges):
         ranges = load_ranges(ranges)
     if run_fn is None:
-        run_fn = default_run_fn(ranges)
+        run_fn = default_run_fn(ranges, boat)
+    elif boat is not None:
+        raise CampaignError("give either run_fn or boat, not both")
     _check_ranges(ranges, run_fn)
     workers = _default_workers() if workers is None else int(workers)
     if workers < 0:
@@ -368,7 +372,8 @@ def run_campaign(
                        executed=sorted(executed), resumed=resumed,
                        info={"seed": int(seed), "workers": workers,
                              "executor": _executor_name(scheduler, workers),
-                             "ranges": ranges.source})
+                             "ranges": ranges.source,
+                             "boat": getattr(run_fn, "boat", None)})
 
 
 def _executor_name(scheduler: str | None, workers: int) -> str:
@@ -434,7 +439,7 @@ def load_definition(out_dir: str | Path) -> tuple[int, Ranges, RunFn]:
 
 
 def replay(source: str | Path | int, run_index: int, ranges: Ranges | str | Path | None = None,
-           run_fn: RunFn | None = None) -> dict[str, Any]:
+           run_fn: RunFn | None = None, boat: str | None = None) -> dict[str, Any]:
     """Re-run one run alone, in this process, and return its row.
 
     source: a campaign results folder (its seed, ranges and run function are used; the returned
@@ -449,7 +454,7 @@ def replay(source: str | Path | int, run_index: int, ranges: Ranges | str | Path
         if not isinstance(ranges, Ranges):
             ranges = load_ranges(ranges)
         if run_fn is None:
-            run_fn = default_run_fn(ranges)
+            run_fn = default_run_fn(ranges, boat)
     else:
         seed, stored_ranges, stored_fn = load_definition(source)
         ranges = stored_ranges if ranges is None else ranges

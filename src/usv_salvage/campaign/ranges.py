@@ -32,9 +32,12 @@ import numpy as np
 from usv_salvage.errors import ScenarioError, read_toml_file
 from usv_salvage.scenarios.fields import Section
 
+SHIPPED_RANGES = {"default": "montecarlo.toml", "hard": "montecarlo-hard.toml"}
 
-def default_ranges_path() -> Path:
-    return Path(str(resources.files("usv_salvage") / "data" / "montecarlo.toml"))
+
+def default_ranges_path(name: str = "default") -> Path:
+    """A shipped ranges file: "default" (data/montecarlo.toml) or "hard" (montecarlo-hard.toml)."""
+    return Path(str(resources.files("usv_salvage") / "data" / SHIPPED_RANGES[name]))
 
 
 @dataclass(frozen=True)
@@ -107,8 +110,13 @@ class Ranges:
 
 
 def load_ranges(path: str | Path | None = None) -> Ranges:
-    """Read a ranges file (default: the shipped data/montecarlo.toml)."""
-    path = Path(path) if path is not None else default_ranges_path()
+    """Read a ranges file (default: the shipped data/montecarlo.toml; "hard": the shipped harder
+    ranges, data/montecarlo-hard.toml, unless a file of that name exists)."""
+    if path is None:
+        path = default_ranges_path()
+    elif str(path) in SHIPPED_RANGES and not Path(path).exists():
+        path = default_ranges_path(str(path))
+    path = Path(path)
     source = str(path)
     data = read_toml_file(path)
     ranges = Ranges.from_dict(data, source)

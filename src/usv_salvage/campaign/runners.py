@@ -96,22 +96,54 @@ def _apply_current_and_heading(sc, sample: dict[str, float]):
     return sc
 
 
+def with_boat(sc, boat: str | None):
+    """The scenario run on another boat (`boat.load_boat`: a preset name, a DIR written by
+    `onboard`, or a boat.toml): its vessel, its gains and its [salvage] settings (the arm's
+    workspace radius at least) replace the scenario's."""
+    if boat is None:
+        return sc
+    from usv_salvage.boat import load_boat
+
+    cfg = load_boat(boat)
+    sections = copy.deepcopy(sc.sections)
+    salvage = dict(sections.get("salvage", {}))
+    salvage.update(cfg.salvage)
+    sections["salvage"] = salvage
+    return replace(sc, vessel=cfg.vessel, gains=cfg.gains, sections=sections)
+
+
 class MissionRun:
-    """One randomised run of a target/mission scenario (the default run function)."""
+    """One randomised run of a target/mission scenario (the default run function), optionally
+    on another boat than the scenario's (`boat`, see `with_boat`)."""
 
     input_keys = MISSION_INPUT_KEYS
     outcome_keys = MISSION_OUTCOME_KEYS
     success_key = "captured"
 
     def __init__(self, scenario: str = "mission", duration_s: float | None = None,
-                 drift_with_current: bool = False) -> None:
+                 drift_with_current: bool = False, boat: str | None = None) -> None:
         self.scenario = scenario
         self.duration_s = duration_s
         self.drift_with_current = bool(drift_with_current)
+        self.boat = None if boat is None else str(boat)
+        self._boat_scenario = None
 
     def config(self) -> dict[str, Any]:
-        return {"scenario": self.scenario, "duration_s": self.duration_s,
-                "drift_with_current": self.drift_with_current}
+        out: dict[str, Any] = {"scenario": self.scenario, "duration_s": self.duration_s,
+                               "drift_with_current": self.drift_with_current}
+        if self.boat is not None:
+            out["boat"] = self.boat
+        return out
+
+    def _base(self):
+        if self._boat_scenario is None:
+            self._boat_scenario = with_boat(_base_scenario(self.scenario, self.duration_s), self.boat)
+        return self._boat_scenario
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_boat_scenario"] = None     # rebuilt in the worker
+        return state
 
     def check_ranges(self, ranges) -> None:
         sc = _base_scenario(self.scenario, self.duration_s)
@@ -128,7 +160,7 @@ class MissionRun:
         the floating object; none when those inputs are absent). Without it, drift_* is the
         target's velocity over ground, independent of the current.
         """
-        sc = _apply_current_and_heading(_base_scenario(self.scenario, self.duration_s), sample)
+        sc = _apply_current_and_heading(self._base(), sample)
         x0, y0 = sc.initial_state.x_m, sc.initial_state.y_m
         target = dict(sc.sections.get("target", {}))
         if "target_distance_m" in sample or "target_bearing_rad" in sample:
@@ -234,12 +266,15 @@ class ControllerRun:
         }
 
 
-def default_run_fn(ranges):
+def default_run_fn(ranges, boat: str | None = None):
     """The run function that fits the ranges' base scenario: mission/target or controller."""
     sc = _base_scenario(ranges.scenario, ranges.duration_s)
     if sc.kind == "controller":
         if ranges.drift_with_current:
             raise ScenarioError(ranges.source, "target.drift_with_current",
                                 "a controller scenario has no target")
+        if boat is not None:
+            raise ScenarioError(ranges.source, "campaign.scenario",
+                                "--boat needs a mission or target scenario")
         return ControllerRun(ranges.scenario, ranges.duration_s)
-    return MissionRun(ranges.scenario, ranges.duration_s, ranges.drift_with_current)
+    return MissionRun(ranges.scenario, ranges.duration_s, ranges.drift_with_current, boat)

@@ -24,7 +24,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on Dask: a scheduler address (tcp://host:port), or 'local' for a "
                    "LocalCluster of --workers processes")
-    p.add_argument("--ranges", type=Path, default=None, help="ranges file (TOML)")
+    p.add_argument("--ranges", type=Path, default=None, help="ranges file (TOML; the shipped "
+                   "harder one: --ranges hard)")
+    p.add_argument("--boat", default=None, metavar="BOAT",
+                   help="run the missions on this boat: a preset (paper-sim, paper-experiment, "
+                   "small-boat, ...), a DIR written by `onboard`, or a boat.toml")
     p.add_argument("--out", type=Path, default=Path("out/montecarlo"), help="results folder")
     p.add_argument("--chunk-size", type=int, default=None, help="runs per task (default: auto)")
     p.add_argument("--replay", type=int, default=None, metavar="RUN_INDEX",
@@ -41,7 +45,8 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 
     if args.replay is not None:
         source = args.out if (args.out / "campaign.json").exists() else args.seed
-        row = replay(source, args.replay, ranges=args.ranges if source == args.seed else None)
+        row = replay(source, args.replay, ranges=args.ranges if source == args.seed else None,
+                     boat=args.boat if source == args.seed else None)
         if args.json:
             print_json(row)
         else:
@@ -52,6 +57,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     result = run_campaign(
         args.runs, seed=args.seed, out_dir=args.out, ranges=args.ranges, workers=args.workers,
         scheduler=args.scheduler, chunk_size=args.chunk_size, progress=not args.json,
+        boat=args.boat,
     )
     summary = dict(result.summary)
     summary["runs_table"] = str(result.runs_path)

@@ -166,6 +166,8 @@ from usv_salvage.salvage.mission.layout import (
     Q_EST_REINIT,
     Q_EST_RSTD,
     Q_EST_V0,
+    Q_FOV,
+    Q_FOV_CENTRE,
     Q_GO_HEADING,
     Q_HORIZON,
     Q_INV00,
@@ -200,6 +202,7 @@ from usv_salvage.salvage.mission.layout import (
     Q_U_TRANSIT,
     Q_UNC_SIGMAS,
     Q_W_CLEAR,
+    Q_W_FOV,
     Q_W_INF,
     Q_W_OUT,
     Q_W_POS,
@@ -678,6 +681,10 @@ def _running_cost(xb, yb, rel_speed, c, q):
     if c < q[Q_C_COMF] and span > 0.0:
         z = (q[Q_C_COMF] - c) / span
         cost += q[Q_W_CLEAR] * z * z
+    if q[Q_SENSOR_LIMITED] > 0.5:
+        rel = wrap_angle(math.atan2(yb, xb) - q[Q_FOV_CENTRE])
+        if abs(rel) > 0.5 * q[Q_FOV]:
+            cost += q[Q_W_FOV]
     return cost
 
 
@@ -977,7 +984,14 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
             cmd_r = 0.0
     elif ph == PH_LOST:
         cs[CS_MODE] = MODE_STOP
-        psi_d, a_u, u_d, _c, _a = policy_command(KIND_HOLD, cs[CS_HOLD_PSI], 0.0, 0.0, 0.0, x, y, psi,
+        psi_hold = cs[CS_HOLD_PSI]
+        half_diag = 0.5 * math.sqrt(q[Q_L] ** 2 + q[Q_B] ** 2)
+        if q[Q_SENSOR_LIMITED] > 0.5 and dist > half_diag + radius + q[Q_C_COMF]:
+            # Look for it: turn in place (clear of the estimate) to bring the estimated bearing
+            # to the middle of the field of view.
+            cs[CS_MODE] = MODE_SCAN
+            psi_hold = wrap_angle(math.atan2(yt - y, xt - x) - q[Q_FOV_CENTRE])
+        psi_d, a_u, u_d, _c, _a = policy_command(KIND_HOLD, psi_hold, 0.0, 0.0, 0.0, x, y, psi,
                                                  u, v, xt, yt, vtx, vty, wx, wy, q)
         cmd_l, cmd_r, sat = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL], cs[CS_NR], dt,
                                           wx, wy, q, p)

@@ -35,7 +35,7 @@ Q_NAMES = (
     "sensor_max_range_m", "uncertainty_sigmas",
     "effect_left_u", "effect_left_r", "effect_right_u", "effect_right_r", "astern_ratio_left",
     "astern_ratio_right", "inv00", "inv01", "inv10", "inv11",
-    "leeway_min_mps", "speed_blend_mps", "go_heading_error_rad",
+    "leeway_min_mps", "speed_blend_mps", "go_heading_error_rad", "w_fov",
 )
 (
     Q_L, Q_B, Q_RT, Q_RW,
@@ -55,7 +55,7 @@ Q_NAMES = (
     Q_MAX_RANGE, Q_UNC_SIGMAS,
     Q_EL_U, Q_EL_R, Q_ER_U, Q_ER_R, Q_AST_L,
     Q_AST_R, Q_INV00, Q_INV01, Q_INV10, Q_INV11,
-    Q_LEEWAY_MIN, Q_SPEED_BLEND, Q_GO_HEADING,
+    Q_LEEWAY_MIN, Q_SPEED_BLEND, Q_GO_HEADING, Q_W_FOV,
 ) = range(len(Q_NAMES))
 N_Q = len(Q_NAMES)
 

@@ -10,7 +10,8 @@ do (a transit speed above its top speed) is an error that says so.
 
 Everything else is derived in `derive()` from what the boat can do, computed through the model
 kernels (`boat_figures`): top speed ahead/astern, stopping distance and time, spin rate, yaw and
-surge accelerations at full thrust, actuator time, the model's stiffness. The rules (each a
+surge accelerations at full thrust, actuator time, the model's stiffness (top speeds and the spin
+rate from `vessels.capabilities`). The rules (each a
 fraction or multiple of a capability; ETA = `capability_fraction`, 0.5: the controller plans with
 half of what the boat can do, the rest is margin for model error and disturbances):
 
@@ -49,6 +50,8 @@ from usv_salvage.errors import ParameterError
 from usv_salvage.model import actuate_propeller, advance_components, vessel_derivative
 from usv_salvage.params import _Validated, check_nonnegative, check_positive, check_range
 from usv_salvage.salvage.mission import layout as LY
+from usv_salvage.vessels import capabilities
+from usv_salvage.vessels.layout import P_LAG_S
 
 BEARING_FRAMES = ("global", "body", "body_cw")
 
@@ -184,23 +187,6 @@ def stopping_run(p: np.ndarray, speed: float, n_max: float, dt: float = 0.05
     return math.inf, math.inf
 
 
-def _steady_speed(p: np.ndarray, n: float) -> float:
-    """Steady surge speed with both propellers at n (du = 0, by bisection)."""
-    sign = 1.0 if n >= 0.0 else -1.0
-    lo, hi = 0.0, 1.0
-    while sign * _deriv(p, 0.0, sign * hi, 0.0, 0.0, n, n)[0] > 0.0:
-        hi *= 2.0
-        if hi > 1e4:
-            return math.inf
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        if sign * _deriv(p, 0.0, sign * mid, 0.0, 0.0, n, n)[0] > 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
-
-
 def _jacobian_radius(p: np.ndarray, u: float, n: float) -> float:
     """Largest eigenvalue magnitude of d(u, v, r)'/d(u, v, r) at (u, 0, 0), propellers at n."""
     base = np.array([u, 0.0, 0.0])
@@ -215,7 +201,8 @@ def _jacobian_radius(p: np.ndarray, u: float, n: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(J))))
 
 
-def _thrust_effects(p: np.ndarray, vessel: Any) -> tuple[tuple[float, float], tuple[float, float], float, float]:
+def _thrust_effects(p: np.ndarray, vessel: Any
+                    ) -> tuple[tuple[float, float], tuple[float, float], float, float]:
     """Per-propeller effect on (du, dr) per unit n|n|, and astern/ahead ratios, checked to have
     the structure the inner law inverts: k n|n| along a fixed direction, independent of the
     state."""
@@ -249,27 +236,13 @@ def _figures(vessel: Any) -> BoatFigures:
     p = vessel.as_array()
     n_max = float(vessel.n_max_rps)
     ndot = float(vessel.ndot_max_rps2)
-    top = _steady_speed(p, n_max)
-    astern = _steady_speed(p, -n_max)
-    # spin rate: full differential from rest, steady value
-    x, y, psi, u, v, r = (0.0,) * 6
-    nl = nr = 0.0
-    dt = 0.05
-    for _ in range(int(120.0 / dt)):
-        nl = actuate_propeller(-n_max, nl, p, dt)
-        nr = actuate_propeller(n_max, nr, p, dt)
-        x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, nl, nr, p, 0.0, 0.0, dt, 4)
-    spin = abs(float(r))
+    caps = capabilities(vessel)
+    top = caps.top_speed_mps
+    astern = caps.top_speed_astern_mps
+    spin = abs(caps.spin_rate_radps)
     yaw_acc = abs(float(_deriv(p, 0.0, 0.0, 0.0, 0.0, -n_max, n_max)[2]))
     surge_acc = float(_deriv(p, 0.0, 0.0, 0.0, 0.0, n_max, n_max)[0])
-    lag = 0.0
-    try:
-        from usv_salvage.params import P_LAG_S  # the general model's propeller lag slot
-
-        lag = float(p[P_LAG_S])
-    except ImportError:
-        lag = 0.0
-    actuator = lag + 0.25 * n_max / ndot
+    actuator = float(p[P_LAG_S]) + 0.25 * n_max / ndot
     # stiffness envelope over the speed range
     speeds = [-astern, -0.5 * astern, 0.0] + [f * top for f in (0.1, 0.25, 0.5, 0.75, 1.0)]
     lam0 = _jacobian_radius(p, 0.0, 0.0)
@@ -435,6 +408,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "inv00": float(inv[0, 0]), "inv01": float(inv[0, 1]), "inv10": float(inv[1, 0]),
         "inv11": float(inv[1, 1]),
         "leeway_min_mps": 0.02, "speed_blend_mps": max(u_rev, 1e-3), "go_heading_error_rad": 0.3,
+        "w_fov": 0.5,
     }
     missing = set(LY.Q_NAMES) - set(values)
     if missing:  # pragma: no cover - a programming error
