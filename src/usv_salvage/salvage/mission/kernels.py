@@ -89,6 +89,7 @@ from usv_salvage.salvage.mission.layout import (
     CS_PLAN_CMIN,
     CS_PLAN_COST,
     CS_PLAN_FEAS,
+    CS_R_REF,
     CS_REL_SINCE,
     CS_REPLANS,
     CS_ROLLOUTS,
@@ -110,6 +111,8 @@ from usv_salvage.salvage.mission.layout import (
     OUT_CAPTURED,
     OUT_CLEAR_EST,
     OUT_CROSS,
+    OUT_GOAL_A,
+    OUT_GOAL_PSI,
     OUT_MODE,
     OUT_NL,
     OUT_NR,
@@ -141,6 +144,8 @@ from usv_salvage.salvage.mission.layout import (
     PH_WAITING,
     Q_A_ACC,
     Q_A_DEC,
+    Q_A_MAX,
+    Q_ALPHA_MAX,
     Q_ALPHA_R,
     Q_AST_L,
     Q_AST_R,
@@ -153,6 +158,7 @@ from usv_salvage.salvage.mission.layout import (
     Q_D_RESUME,
     Q_D_TERM,
     Q_DA,
+    Q_DELAY,
     Q_DPSI,
     Q_DSTAR,
     Q_EL_R,
@@ -211,6 +217,8 @@ from usv_salvage.salvage.mission.layout import (
 
 MAX_CANDIDATES = 16
 NEIGHBOURS_PER_PLAN = 2
+# Weight of the yaw row against the surge row when the propellers cannot do both this step.
+YAW_PRIORITY = 10.0
 BIG = 1e18
 
 
@@ -472,10 +480,12 @@ def observer_step(cs, q, p, psi, u, v, r, dt):
 
 
 @njit
-def _profile(e_m, cap_mps, decel_mps2, tau_s):
-    """Speed from which the boat can stop within |e| at decel, linear near zero, capped."""
+def _profile(e_m, cap_mps, decel_mps2, delay_s, tau_s):
+    """Speed from which the boat can still stop within |e|: e = v T + v^2 / (2 a) (the actuator
+    delay T, then the deceleration a), linear near zero (e / tau), capped; signed like e."""
     d = abs(e_m)
-    mag = min(cap_mps, math.sqrt(2.0 * decel_mps2 * d), d / tau_s)
+    mag = min(cap_mps, decel_mps2 * (math.sqrt(delay_s * delay_s + 2.0 * d / decel_mps2) - delay_s),
+              d / tau_s)
     return mag if e_m >= 0.0 else -mag
 
 
@@ -509,13 +519,14 @@ def policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, xt, yt, vtx,
     ey = gy - y
     e_a = ex * cg + ey * sg               # > 0: the goal is ahead along the line
     y_e = ex * sg - ey * cg               # > 0: the boat is left of the line
-    u_a = max(_profile(e_a, th_u, q[Q_A_DEC], q[Q_TAU_POS]), -q[Q_U_REV])
+    u_a = max(_profile(e_a, th_u, q[Q_A_DEC], q[Q_DELAY], q[Q_TAU_POS]), -q[Q_U_REV])
     # boat velocity over ground and relative to the target
     ux = u * c - v * s
     uy = u * s + v * c
     rel = math.sqrt((ux - vtx) ** 2 + (uy - vty) ** 2)
     delta = max(q[Q_LA_MIN], rel * q[Q_LA_TIME])
-    u_l = -abs(u_a) * y_e / delta + _profile(-y_e, q[Q_U_REV], q[Q_A_DEC], q[Q_TAU_POS])
+    u_l = -abs(u_a) * y_e / delta + _profile(-y_e, q[Q_U_REV], q[Q_A_DEC], q[Q_DELAY],
+                                              q[Q_TAU_POS])
     mag = math.sqrt(u_a * u_a + u_l * u_l)
     if mag > th_u:
         u_a *= th_u / mag
@@ -547,20 +558,25 @@ def policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, xt, yt, vtx,
 
 
 @njit
-def inner_command(psi_d, a_u, psi, u, v, r, n_l_now, n_r_now, dt, wx, wy, q, p):
+def inner_command(psi_d, a_u, psi, u, v, r, n_l_now, n_r_now, r_ref, dt, full, wx, wy, q, p):
     """Propeller speeds that make the model turn to psi_d with surge acceleration a_u (see the
-    module docstring)."""
+    module docstring), and the new yaw-rate reference. `r_ref` is the previous one: the
+    reference is slewed at the planned yaw acceleration (a reference the boat can follow) and
+    fed forward; `full`: use the boat's whole capability (escapes), else the planned fraction."""
     e = wrap_angle(psi_d - psi)
-    mag = min(q[Q_R_CAP], math.sqrt(2.0 * q[Q_ALPHA_R] * abs(e)), abs(e) / q[Q_TAU_PSI])
-    r_d = mag if e >= 0.0 else -mag
-    a_r = min(max((r_d - r) / q[Q_TAU_R], -q[Q_ALPHA_R]), q[Q_ALPHA_R])
+    alpha = q[Q_ALPHA_MAX] if full else q[Q_ALPHA_R]
+    r_d = _profile(e, q[Q_R_CAP], q[Q_ALPHA_R], q[Q_DELAY], q[Q_TAU_PSI])
+    r_new = r_d
+    a_r = (r_d - r) / q[Q_TAU_R]
+    a_r = min(max(a_r, -alpha), alpha)
     # Surge: at most the planned fraction of what the thrust can do (headroom for yaw); no
     # acceleration away from rest along a heading still far from the desired one (turn first,
     # then go: at speed a turn of this hull swings its velocity into sideslip).
     k_go = max(0.0, 1.0 - abs(e) / q[Q_GO_HEADING])
     if (a_u > 0.0 and u >= 0.0) or (a_u < 0.0 and u <= 0.0):
         a_u *= k_go
-    a_u = min(max(a_u, -q[Q_A_ACC]), q[Q_A_ACC])
+    a_max = q[Q_A_MAX] if full else q[Q_A_ACC]
+    a_u = min(max(a_u, -a_max), a_max)
     f = vessel_derivative(psi, u, v, r, 0.0, 0.0, p, wx, wy)
     bu = a_u - f[3]
     br = a_r - f[5]
@@ -595,44 +611,52 @@ def inner_command(psi_d, a_u, psi, u, v, r, n_l_now, n_r_now, dt, wx, wy, q, p):
     sat = False
     if gl > hi_l or gl < lo_l or gr > hi_r or gr < lo_r:
         sat = True
-        # Keep the yaw row exact if possible: move along the direction that changes surge only.
-        dl = q[Q_ER_R]
-        dr = -q[Q_EL_R]
-        t_lo = -BIG
-        t_hi = BIG
-        if dl != 0.0:
-            a1 = (lo_l - gl) / dl
-            a2 = (hi_l - gl) / dl
-            t_lo = max(t_lo, min(a1, a2))
-            t_hi = min(t_hi, max(a1, a2))
-        elif gl > hi_l or gl < lo_l:
-            t_lo = BIG
-        if dr != 0.0:
-            a1 = (lo_r - gr) / dr
-            a2 = (hi_r - gr) / dr
-            t_lo = max(t_lo, min(a1, a2))
-            t_hi = min(t_hi, max(a1, a2))
-        elif gr > hi_r or gr < lo_r:
-            t_lo = BIG
-        if t_lo <= t_hi:
-            t = min(max(0.0, t_lo), t_hi)
-            gl = gl + t * dl
-            gr = gr + t * dr
-            gl = min(max(gl, lo_l), hi_l)
-            gr = min(max(gr, lo_r), hi_r)
-        else:
-            # The yaw demand itself is out of reach this step: the corner of the box that comes
-            # closest to it (all the differential thrust there is, in the right sense).
-            if (q[Q_EL_R] * gl + q[Q_ER_R] * gr) >= (q[Q_EL_R] * 0.5 * (lo_l + hi_l)
-                                                      + q[Q_ER_R] * 0.5 * (lo_r + hi_r)):
-                gl = lo_l if q[Q_EL_R] < 0.0 else hi_l
-                gr = hi_r if q[Q_ER_R] > 0.0 else lo_r
-            else:
-                gl = hi_l if q[Q_EL_R] < 0.0 else lo_l
-                gr = lo_r if q[Q_ER_R] > 0.0 else hi_r
+        gl, gr = _allocate(bu, br, lo_l, hi_l, lo_r, hi_r, a_max, alpha, q)
     n_l = _n_of(gl, q[Q_AST_L])
     n_r = _n_of(gr, q[Q_AST_R])
-    return (_command_for(n_l, n_l_now, p, dt), _command_for(n_r, n_r_now, p, dt), sat)
+    return (_command_for(n_l, n_l_now, p, dt), _command_for(n_r, n_r_now, p, dt), sat, r_new)
+
+
+@njit
+def _edge(fixed, b0, b1, c00, c01, c10, c11, w0, w1, lo, hi):
+    """Best free coordinate on one edge of the box: minimise
+    w0 (c00 fixed + c01 z - b0)^2 + w1 (c10 fixed + c11 z - b1)^2 over z in [lo, hi]."""
+    den = w0 * c01 * c01 + w1 * c11 * c11
+    if den <= 0.0:
+        return lo
+    z = (w0 * c01 * (b0 - c00 * fixed) + w1 * c11 * (b1 - c10 * fixed)) / den
+    return min(max(z, lo), hi)
+
+
+@njit
+def _allocate(bu, br, lo_l, hi_l, lo_r, hi_r, a_max, alpha, q):
+    """The reachable (g_l, g_r) closest to the demand (bu, br) in the weighted sense
+    (du / a_max)^2 + YAW_PRIORITY (dr / alpha)^2: a box-constrained least-squares problem in
+    two variables (the optimum is on an edge when the unconstrained one is outside the box)."""
+    wu = 1.0 / (a_max * a_max)
+    wr = YAW_PRIORITY / (alpha * alpha)
+    eu_l = q[Q_EL_U]
+    eu_r = q[Q_ER_U]
+    er_l = q[Q_EL_R]
+    er_r = q[Q_ER_R]
+    best = BIG
+    bl = lo_l
+    bgr = lo_r
+    for k in range(4):
+        if k < 2:
+            gl = lo_l if k == 0 else hi_l
+            gr = _edge(gl, bu, br, eu_l, eu_r, er_l, er_r, wu, wr, lo_r, hi_r)
+        else:
+            gr = lo_r if k == 2 else hi_r
+            gl = _edge(gr, bu, br, eu_r, eu_l, er_r, er_l, wu, wr, lo_l, hi_l)
+        du = eu_l * gl + eu_r * gr - bu
+        dr = er_l * gl + er_r * gr - br
+        j = wu * du * du + wr * dr * dr
+        if j < best:
+            best = j
+            bl = gl
+            bgr = gr
+    return bl, bgr
 
 
 @njit
@@ -689,9 +713,10 @@ def _running_cost(xb, yb, rel_speed, c, q):
 
 
 @njit
-def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, xt, yt, vtx, vty,
-            wx, wy, radius_m, q, p, bound):
-    """Predicted (objective, minimum clearance, completed) of one candidate policy."""
+def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref, xt, yt, vtx, vty,
+            wx, wy, radius_m, q, p, bound, cost0):
+    """Predicted (objective, minimum clearance, completed) of one candidate policy; cost0: the
+    cost it starts with (the switching cost of leaving the previous choice)."""
     n_steps = int(q[Q_NSTEPS])
     h = q[Q_HORIZON] / n_steps
     L = q[Q_L]
@@ -701,12 +726,13 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, xt, yt
     xb, yb = body_offset(x, y, psi, xt, yt)
     c_prev = hull_disc_clearance(xb, yb, L, B, radius_m)
     cmin = c_prev
-    cost = 0.0
+    cost = cost0
     pen = q[Q_W_INF] * max(0.0, c_req - cmin)
     for _k in range(n_steps):
         psi_d, a_u, _ud, _ye, _ea = policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v,
                                                    xt, yt, vtx, vty, wx, wy, q)
-        cmd_l, cmd_r, _sat = inner_command(psi_d, a_u, psi, u, v, r, n_l, n_r, h, wx, wy, q, p)
+        cmd_l, cmd_r, _sat, r_ref = inner_command(psi_d, a_u, psi, u, v, r, n_l, n_r, r_ref, h,
+                                                  kind == KIND_HOLD, wx, wy, q, p)
         n_l = actuate_propeller(cmd_l, n_l, p, h)
         n_r = actuate_propeller(cmd_r, n_r, p, h)
         n_sub = stiffness_substeps(q, u - (wx * math.cos(psi) + wy * math.sin(psi)), h)
@@ -745,6 +771,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, xt, yt
 
 @njit
 def _nominal_heading(x, y, xt, yt, q):
+    """The paper's key-point reference (eq. 18): the tangent heading of the hold circle."""
     return tangent_heading(x, y, xt, yt, q[Q_DSTAR])
 
 
@@ -821,8 +848,8 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m):
     c_req = q[Q_C_REQ]
     for i in range(n_goal):
         obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
-                                  x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], xt, yt, vtx, vty,
-                                  wx, wy, radius_m, q, p, best)
+                                  x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], cs[CS_R_REF], xt, yt,
+                                  vtx, vty, wx, wy, radius_m, q, p, best, 0.0)
         rollouts += 1
         if done and obj < best:
             best = obj
@@ -851,8 +878,8 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m):
             n += 1
         for i in range(n_goal, n):
             obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
-                                      x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], xt, yt, vtx, vty,
-                                      wx, wy, radius_m, q, p, BIG)
+                                      x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], cs[CS_R_REF], xt,
+                                      yt, vtx, vty, wx, wy, radius_m, q, p, BIG, 0.0)
             rollouts += 1
             if cmin >= c_req and obj < best:
                 best = obj
@@ -974,14 +1001,16 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
             psi_d = wrap_angle(psi + q[Q_SCAN_RATE] * q[Q_TAU_PSI])
             u_w = wx * math.cos(psi) + wy * math.sin(psi)
             u_d = u_w
-            cmd_l, cmd_r, sat = inner_command(psi_d, (u_w - u) / q[Q_TAU_U], psi, u, v, r,
-                                              cs[CS_NL], cs[CS_NR], dt, wx, wy, q, p)
+            cmd_l, cmd_r, sat, cs[CS_R_REF] = inner_command(psi_d, (u_w - u) / q[Q_TAU_U], psi, u, v,
+                                                            r, cs[CS_NL], cs[CS_NR], cs[CS_R_REF],
+                                                            dt, False, wx, wy, q, p)
         else:
             cs[CS_MODE] = MODE_STOP
             psi_d = psi
             u_d = 0.0
             cmd_l = 0.0
             cmd_r = 0.0
+            cs[CS_R_REF] = r
     elif ph == PH_LOST:
         cs[CS_MODE] = MODE_STOP
         psi_hold = cs[CS_HOLD_PSI]
@@ -993,8 +1022,10 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
             psi_hold = wrap_angle(math.atan2(yt - y, xt - x) - q[Q_FOV_CENTRE])
         psi_d, a_u, u_d, _c, _a = policy_command(KIND_HOLD, psi_hold, 0.0, 0.0, 0.0, x, y, psi,
                                                  u, v, xt, yt, vtx, vty, wx, wy, q)
-        cmd_l, cmd_r, sat = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL], cs[CS_NR], dt,
-                                          wx, wy, q, p)
+        full = True
+        cmd_l, cmd_r, sat, cs[CS_R_REF] = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL],
+                                                        cs[CS_NR], cs[CS_R_REF], dt, full, wx, wy,
+                                                        q, p)
     else:
         if ph == PH_RAPID:
             cs[CS_MODE] = MODE_TRANSIT
@@ -1008,8 +1039,10 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
         psi_d, a_u, u_d, cross, along = policy_command(cs[CS_TH_KIND], cs[CS_TH_PSI], cs[CS_TH_D],
                                                        cs[CS_TH_A], cs[CS_TH_U], x, y, psi, u, v,
                                                        xt, yt, vtx, vty, wx, wy, q)
-        cmd_l, cmd_r, sat = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL], cs[CS_NR], dt,
-                                          wx, wy, q, p)
+        full = cs[CS_TH_KIND] == KIND_HOLD
+        cmd_l, cmd_r, sat, cs[CS_R_REF] = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL],
+                                                        cs[CS_NR], cs[CS_R_REF], dt, full, wx, wy,
+                                                        q, p)
     # 5. the propellers as the actuators will have them (for the observer and the planner)
     cs[CS_NL] = actuate_propeller(cmd_l, cs[CS_NL], p, dt)
     cs[CS_NR] = actuate_propeller(cmd_r, cs[CS_NR], p, dt)
@@ -1041,5 +1074,7 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
     out[OUT_ROLLOUTS] = cs[CS_ROLLOUTS]
     out[OUT_CLEAR_EST] = hull_disc_clearance(xb, yb, q[Q_L], q[Q_B], q[Q_RT]) if has_est else 1e9
     out[OUT_POS_STD] = sig
+    out[OUT_GOAL_PSI] = cs[CS_TH_PSI]
+    out[OUT_GOAL_A] = cs[CS_TH_A]
     cs[CS_T_PREV] = t
     cs[CS_HAS_T] = 1.0

@@ -35,7 +35,8 @@ Q_NAMES = (
     "sensor_max_range_m", "uncertainty_sigmas",
     "effect_left_u", "effect_left_r", "effect_right_u", "effect_right_r", "astern_ratio_left",
     "astern_ratio_right", "inv00", "inv01", "inv10", "inv11",
-    "leeway_min_mps", "speed_blend_mps", "go_heading_error_rad", "w_fov",
+    "leeway_min_mps", "speed_blend_mps", "go_heading_error_rad", "w_fov", "actuator_delay_s",
+    "yaw_accel_max_radps2", "accel_max_mps2",
 )
 (
     Q_L, Q_B, Q_RT, Q_RW,
@@ -55,7 +56,8 @@ Q_NAMES = (
     Q_MAX_RANGE, Q_UNC_SIGMAS,
     Q_EL_U, Q_EL_R, Q_ER_U, Q_ER_R, Q_AST_L,
     Q_AST_R, Q_INV00, Q_INV01, Q_INV10, Q_INV11,
-    Q_LEEWAY_MIN, Q_SPEED_BLEND, Q_GO_HEADING, Q_W_FOV,
+    Q_LEEWAY_MIN, Q_SPEED_BLEND, Q_GO_HEADING, Q_W_FOV, Q_DELAY,
+    Q_ALPHA_MAX, Q_A_MAX,
 ) = range(len(Q_NAMES))
 N_Q = len(Q_NAMES)
 
@@ -70,7 +72,7 @@ CS_NAMES = (
     "phase", "captured_since_s", "released_since_s",
     "th_kind", "th_psi", "th_d", "th_a", "th_u",
     "last_replan_s", "replans", "rollouts", "plan_cost", "plan_cmin_m", "plan_feasible",
-    "mode", "hold_psi",
+    "mode", "hold_psi", "r_ref",
 )
 (
     CS_T_PREV, CS_HAS_T,
@@ -84,7 +86,7 @@ CS_P0 = 6
     CS_PHASE, CS_CAPT_SINCE, CS_REL_SINCE,
     CS_TH_KIND, CS_TH_PSI, CS_TH_D, CS_TH_A, CS_TH_U,
     CS_LAST_REPLAN, CS_REPLANS, CS_ROLLOUTS, CS_PLAN_COST, CS_PLAN_CMIN, CS_PLAN_FEAS,
-    CS_MODE, CS_HOLD_PSI,
+    CS_MODE, CS_HOLD_PSI, CS_R_REF,
 ) = range(CS_P0 + 16, len(CS_NAMES))
 N_CS = len(CS_NAMES)
 
@@ -96,7 +98,7 @@ OUT_NAMES = (
     "target_range_est_m", "target_body_x_m", "target_body_y_m", "captured_est",
     "water_x_est_mps", "water_y_est_mps", "cross_track_m", "along_error_m", "mode_code",
     "plan_min_clearance_m", "plan_cost", "replans", "rollouts", "hull_clearance_est_m",
-    "target_position_std_m",
+    "target_position_std_m", "goal_heading_rad", "goal_along_m",
 )
 (
     OUT_NL, OUT_NR, OUT_SAT, OUT_PSI_D, OUT_U_D, OUT_PHASE,
@@ -105,7 +107,7 @@ OUT_NAMES = (
     OUT_RANGE, OUT_XB, OUT_YB, OUT_CAPTURED,
     OUT_WX, OUT_WY, OUT_CROSS, OUT_ALONG, OUT_MODE,
     OUT_PLAN_CMIN, OUT_PLAN_COST, OUT_REPLANS, OUT_ROLLOUTS, OUT_CLEAR_EST,
-    OUT_POS_STD,
+    OUT_POS_STD, OUT_GOAL_PSI, OUT_GOAL_A,
 ) = range(len(OUT_NAMES))
 N_OUT = len(OUT_NAMES)
 

@@ -23,12 +23,17 @@ half of what the boat can do, the rest is margin for model error and disturbance
                            stopping distance is 10 L)      (the paper's 10 L rule turned round)
     approach_speed       = approach_speed_mps, or min(transit, the speed stopped within 1 L)
     reverse_speed        = min(0.5 approach, 0.5 top speed astern)
-    decel                = ETA x approach^2 / (2 x stopping distance from approach speed)
+    decel, delay         = a and T of the stopping distance D(v) = v T + v^2 / (2 a) through the
+                           full-reverse runs from the approach speed and half of it: decel =
+                           ETA x a, delay = T (the propellers' reversal)
     yaw_rate_cap         = min(ETA x spin rate, 2 approach / L)   (hull ends no faster than
                            the approach speed)
     yaw_accel            = ETA x yaw acceleration at full differential thrust, at rest
-    tau_yaw_rate = tau_speed = max(propeller lag + n_max / (4 ndot_max), 2 dt)
-    tau_heading = tau_position = 4 x tau_yaw_rate          (cascade critically damped)
+    tau_speed            = max(3 dt, delay)               (the propellers' reversal time)
+    tau_yaw_rate         = max(3 dt, min(delay, yaw time constant m_r / N_r at rest)): no slower
+                           than the boat turns by itself (a boat with much yaw authority needs
+                           small propeller changes, far below a full reversal)
+    tau_heading = 4 tau_yaw_rate, tau_position = 4 tau_speed   (cascades critically damped)
     lookahead            = max(L, speed x 2 (tau_heading + tau_yaw_rate))
     horizon              = horizon_s, or clamp(1.5 (stopping time from approach speed +
                            (pi/2) / yaw_rate_cap), 10 s, 40 s)
@@ -135,6 +140,7 @@ class BoatFigures:
     yaw_accel_radps2: float          # at rest, full differential thrust
     surge_accel_mps2: float          # at rest, full ahead
     actuator_time_s: float           # propeller lag + a quarter of the range at the rate limit
+    yaw_time_constant_s: float       # m_r / N_r at rest: 1 / |d(dr/dt)/dr| of the model
     stiffness0_1ps: float            # lambda(u) = stiffness0 + stiffness1 |u|
     stiffness1_1pm: float
     effect_left: tuple[float, float]     # (du, dr) per unit n|n| ahead, left propeller
@@ -243,6 +249,9 @@ def _figures(vessel: Any) -> BoatFigures:
     yaw_acc = abs(float(_deriv(p, 0.0, 0.0, 0.0, 0.0, -n_max, n_max)[2]))
     surge_acc = float(_deriv(p, 0.0, 0.0, 0.0, 0.0, n_max, n_max)[0])
     actuator = float(p[P_LAG_S]) + 0.25 * n_max / ndot
+    h = 1e-6
+    yaw_tc = 2.0 * h / abs(_deriv(p, 0.0, 0.0, 0.0, h, 0.0, 0.0)[2]
+                           - _deriv(p, 0.0, 0.0, 0.0, -h, 0.0, 0.0)[2])
     # stiffness envelope over the speed range
     speeds = [-astern, -0.5 * astern, 0.0] + [f * top for f in (0.1, 0.25, 0.5, 0.75, 1.0)]
     lam0 = _jacobian_radius(p, 0.0, 0.0)
@@ -257,7 +266,8 @@ def _figures(vessel: Any) -> BoatFigures:
     el, er, al, ar = _thrust_effects(p, vessel)
     return BoatFigures(top_speed_mps=float(top), top_speed_astern_mps=float(astern),
                        spin_rate_radps=spin, yaw_accel_radps2=yaw_acc, surge_accel_mps2=surge_acc,
-                       actuator_time_s=actuator, stiffness0_1ps=lam0, stiffness1_1pm=lam1,
+                       actuator_time_s=actuator, yaw_time_constant_s=float(yaw_tc),
+                       stiffness0_1ps=lam0, stiffness1_1pm=lam1,
                        effect_left=el, effect_right=er, astern_ratio_left=al,
                        astern_ratio_right=ar)
 
@@ -361,11 +371,17 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         raise ParameterError("approach_speed_mps", u_app, "> 0 (the boat cannot stop within a "
                              "boat length from any speed)", "salvage")
     d_stop, t_stop = stopping_run(p, u_app, n_max)
+    d_half, _ = stopping_run(p, 0.5 * u_app, n_max)
+    # Stopping distance D(v) = v T + v^2 / (2 a) through the two runs: the actuator delay T
+    # (propellers reversing) and the deceleration a after it.
+    a_fit = u_app * u_app / (4.0 * max(d_stop - 2.0 * d_half, 1e-9))
+    delay = max((d_stop - u_app * u_app / (2.0 * a_fit)) / u_app, 0.0)
     u_rev = min(0.5 * u_app, 0.5 * fig.top_speed_astern_mps)
-    decel = eta * u_app * u_app / (2.0 * d_stop)
+    decel = eta * a_fit
     r_cap = min(eta * fig.spin_rate_radps, 2.0 * u_app / L)
     alpha = eta * fig.yaw_accel_radps2
-    tau_r = max(fig.actuator_time_s, 2.0 * dt_s)
+    tau_r = max(3.0 * dt_s, min(fig.yaw_time_constant_s, delay))
+    tau_u = max(3.0 * dt_s, delay)
     tau_psi = 4.0 * tau_r
     horizon = (settings.horizon_s if settings.horizon_s is not None
                else min(max(1.5 * (t_stop + 0.5 * math.pi / r_cap), 10.0), 40.0))
@@ -381,9 +397,9 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "clearance_required_m": c_req, "clearance_comfort_m": c_comf,
         "transit_speed_mps": u_tr, "approach_speed_mps": u_app, "reverse_speed_mps": u_rev,
         "escape_speed_mps": u_app,
-        "decel_mps2": decel, "accel_mps2": eta * fig.surge_accel_mps2, "tau_position_s": 4.0 * tau_r,
+        "decel_mps2": decel, "accel_mps2": fig.surge_accel_mps2, "tau_position_s": 4.0 * tau_u,
         "yaw_rate_cap_radps": r_cap, "yaw_accel_radps2": alpha, "tau_yaw_rate_s": tau_r,
-        "tau_heading_s": tau_psi, "tau_speed_s": tau_r,
+        "tau_heading_s": tau_psi, "tau_speed_s": tau_u,
         "lookahead_min_m": L, "lookahead_time_s": 2.0 * (tau_psi + tau_r),
         "heading_speed_scale_rad": 1.0,
         "terminal_distance_m": d_term, "resume_distance_m": d_term + 2.0 * L,
@@ -408,7 +424,9 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "inv00": float(inv[0, 0]), "inv01": float(inv[0, 1]), "inv10": float(inv[1, 0]),
         "inv11": float(inv[1, 1]),
         "leeway_min_mps": 0.02, "speed_blend_mps": max(u_rev, 1e-3), "go_heading_error_rad": 0.3,
-        "w_fov": 0.5,
+        "w_fov": 0.5, "actuator_delay_s": delay,
+        "yaw_accel_max_radps2": fig.yaw_accel_radps2, "accel_max_mps2": fig.surge_accel_mps2,
+
     }
     missing = set(LY.Q_NAMES) - set(values)
     if missing:  # pragma: no cover - a programming error
