@@ -202,6 +202,7 @@ from usv_salvage.salvage.mission.layout import (
     Q_TAU_PSI,
     Q_TAU_R,
     Q_TAU_U,
+    Q_TILT_SPEED,
     Q_U_APP,
     Q_U_ESC,
     Q_U_REV,
@@ -424,6 +425,11 @@ def kf_position_std(cs):
     return math.sqrt(max(0.5 * (cs[CS_P0 + 0] + cs[CS_P0 + 5]), 0.0))
 
 
+@njit
+def kf_velocity_std(cs):
+    return math.sqrt(max(0.5 * (cs[CS_P0 + 10] + cs[CS_P0 + 15]), 0.0))
+
+
 # --------------------------------------------------------------------------------------------
 # Water observer
 
@@ -490,7 +496,8 @@ def _profile(e_m, cap_mps, decel_mps2, delay_s, tau_s):
 
 
 @njit
-def policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, xt, yt, vtx, vty, wx, wy, q):
+def policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, xt, yt, vtx, vty, wx, wy,
+                   sig_p, sig_v, q):
     """(psi_d, desired surge acceleration, desired surge speed (report), cross-track error,
     along-track error) of one policy.
 
@@ -550,7 +557,7 @@ def policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, xt, yt, vtx,
     par = dvx * cp + dvy * sp
     perp = -dvx * sp + dvy * cp
     sgn = 1.0 if par >= 0.0 else -1.0
-    tilt = math.atan2(sgn * perp, q[Q_U_APP] + abs(par) + mag)
+    tilt = math.atan2(sgn * perp, q[Q_TILT_SPEED] + abs(par) + mag)
     psi_d = wrap_angle(psi_pref + tilt)
     a_u = (dvx * c + dvy * s) / tau
     a_u = max(a_u, (u_w - q[Q_U_REV] - u) / tau)      # never astern faster than reverse_speed
@@ -714,7 +721,7 @@ def _running_cost(xb, yb, rel_speed, c, q):
 
 @njit
 def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref, xt, yt, vtx, vty,
-            wx, wy, radius_m, q, p, bound, cost0):
+            wx, wy, radius_m, sig_p, sig_v, q, p, bound, cost0):
     """Predicted (objective, minimum clearance, completed) of one candidate policy; cost0: the
     cost it starts with (the switching cost of leaving the previous choice)."""
     n_steps = int(q[Q_NSTEPS])
@@ -730,7 +737,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
     pen = q[Q_W_INF] * max(0.0, c_req - cmin)
     for _k in range(n_steps):
         psi_d, a_u, _ud, _ye, _ea = policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v,
-                                                   xt, yt, vtx, vty, wx, wy, q)
+                                                   xt, yt, vtx, vty, wx, wy, sig_p, sig_v, q)
         cmd_l, cmd_r, _sat, r_ref = inner_command(psi_d, a_u, psi, u, v, r, n_l, n_r, r_ref, h,
                                                   kind == KIND_HOLD, wx, wy, q, p)
         n_l = actuate_propeller(cmd_l, n_l, p, h)
@@ -776,7 +783,7 @@ def _nominal_heading(x, y, xt, yt, q):
 
 
 @njit
-def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m):
+def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, sig_p, sig_v):
     """Choose the policy for the next period(s): see the module docstring."""
     cand = np.empty((MAX_CANDIDATES, 5))
     n = 0
@@ -849,7 +856,7 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m):
     for i in range(n_goal):
         obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
                                   x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], cs[CS_R_REF], xt, yt,
-                                  vtx, vty, wx, wy, radius_m, q, p, best, 0.0)
+                                  vtx, vty, wx, wy, radius_m, sig_p, sig_v, q, p, best, 0.0)
         rollouts += 1
         if done and obj < best:
             best = obj
@@ -879,7 +886,7 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m):
         for i in range(n_goal, n):
             obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
                                       x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], cs[CS_R_REF], xt,
-                                      yt, vtx, vty, wx, wy, radius_m, q, p, BIG, 0.0)
+                                      yt, vtx, vty, wx, wy, radius_m, sig_p, sig_v, q, p, BIG, 0.0)
             rollouts += 1
             if cmin >= c_req and obj < best:
                 best = obj
@@ -951,6 +958,7 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
     xb, yb = body_offset(x, y, psi, xt, yt)
     captured = has_est and in_starboard_workspace(xb, yb, q[Q_RW])
     sig = kf_position_std(cs)
+    sig_v = kf_velocity_std(cs)
     radius = q[Q_RT] + q[Q_UNC_SIGMAS] * sig
     # 3. phase
     ph = cs[CS_PHASE]
@@ -1021,7 +1029,7 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
             cs[CS_MODE] = MODE_SCAN
             psi_hold = wrap_angle(math.atan2(yt - y, xt - x) - q[Q_FOV_CENTRE])
         psi_d, a_u, u_d, _c, _a = policy_command(KIND_HOLD, psi_hold, 0.0, 0.0, 0.0, x, y, psi,
-                                                 u, v, xt, yt, vtx, vty, wx, wy, q)
+                                                 u, v, xt, yt, vtx, vty, wx, wy, sig, sig_v, q)
         full = True
         cmd_l, cmd_r, sat, cs[CS_R_REF] = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL],
                                                         cs[CS_NR], cs[CS_R_REF], dt, full, wx, wy,
@@ -1035,10 +1043,10 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
             cs[CS_TH_A] = 0.0
             cs[CS_TH_U] = q[Q_U_TRANSIT]
         elif t - cs[CS_LAST_REPLAN] >= q[Q_REPLAN] - 1e-9:
-            plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius)
+            plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius, sig, sig_v)
         psi_d, a_u, u_d, cross, along = policy_command(cs[CS_TH_KIND], cs[CS_TH_PSI], cs[CS_TH_D],
                                                        cs[CS_TH_A], cs[CS_TH_U], x, y, psi, u, v,
-                                                       xt, yt, vtx, vty, wx, wy, q)
+                                                       xt, yt, vtx, vty, wx, wy, sig, sig_v, q)
         full = cs[CS_TH_KIND] == KIND_HOLD
         cmd_l, cmd_r, sat, cs[CS_R_REF] = inner_command(psi_d, a_u, psi, u, v, r, cs[CS_NL],
                                                         cs[CS_NR], cs[CS_R_REF], dt, full, wx, wy,

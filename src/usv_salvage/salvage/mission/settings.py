@@ -425,6 +425,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "inv11": float(inv[1, 1]),
         "leeway_min_mps": 0.02, "speed_blend_mps": max(u_rev, 1e-3), "go_heading_error_rad": 0.3,
         "w_fov": 0.5, "actuator_delay_s": delay,
+        "tilt_speed_mps": u_app,
         "yaw_accel_max_radps2": fig.yaw_accel_radps2, "accel_max_mps2": fig.surge_accel_mps2,
 
     }
