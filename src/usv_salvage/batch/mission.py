@@ -139,3 +139,10 @@ def run_mission_compiled(scenario: Any, rng_seed: int | None = None) -> Any:
     summary.update(handler.summarize(scenario, result))
     result.meta["summary"] = summary
     return ScenarioRun(scenario, result, summary)
+
+
+@njit
+def plant_block(x, p, n_sub, n):
+    """n control periods of the bare plant kernel (the reference figure of `bench`)."""
+    for _ in range(n):
+        advance_state(x, 3.0, 3.2, p, 0.1, 0.2, 0.1, n_sub, x)

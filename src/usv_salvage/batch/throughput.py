@@ -117,3 +117,66 @@ def _threads() -> int:
     import numba
 
     return int(numba.get_num_threads()) if hasattr(numba, "get_num_threads") else os.cpu_count() or 1
+
+
+def measure_mission_throughput(n_missions: int = 20, seed: int = 0, boat: str | None = None,
+                               ranges: Any = None, repeats: int = 2) -> dict[str, Any]:
+    """Control periods per second of whole Monte Carlo missions (the compiled mission loop with
+    the predictive controller: sensor, estimator, observer, phases, planner, plant, summary and
+    all the per-run Python around it), `mission_steps_per_s`, on one core; and, in the same run
+    for reference, `plant_steps_per_s` of the bare plant kernel (`model.advance_state`, one
+    control period of RK4 sub-steps). Their ratio is what the controller costs per period in
+    plant-periods, which is steadier across a loaded machine than either figure. The estimated
+    wall time of a 10,000-mission campaign on `workers` cores follows from them."""
+    from usv_salvage.campaign.engine import execute_run
+    from usv_salvage.campaign.ranges import load_ranges
+    from usv_salvage.campaign.runners import default_run_fn
+    from usv_salvage.model import advance_state
+    from usv_salvage.params import PAPER_SIM as _PS
+
+    rng_def = load_ranges(ranges)
+    run_fn = default_run_fn(rng_def, boat)
+    t0 = time.perf_counter()
+    execute_run(seed, 0, rng_def, run_fn)          # compilation / cache load, imports
+    compile_s = time.perf_counter() - t0
+    sc = run_fn.variant(rng_def.sample(np.random.default_rng(0)))
+    steps_per_mission = int(round(sc.duration_s / sc.dt_control_s))
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for i in range(1, n_missions + 1):
+            execute_run(seed, i, rng_def, run_fn)
+        walls.append(time.perf_counter() - t0)
+    best = min(walls)
+    # Reference in the same run: the bare plant kernel, one control period per call.
+    p = _PS.as_array()
+    x = np.array([0.0, 0.0, 0.3, 1.0, 0.1, 0.02])
+    n_sub = max(1, int(np.ceil(0.1 / DEFAULT_PLANT_SUBSTEP_S - 1e-9)))
+    advance_state(x, 3.0, 3.2, p, 0.1, 0.2, 0.1, n_sub, x)
+    n_plant = 200_000
+    t0 = time.perf_counter()
+    for _ in range(n_plant // 1000):
+        _plant_block(x, p, n_sub)
+    plant_s = time.perf_counter() - t0
+    mission_rate = n_missions * steps_per_mission / best
+    plant_rate = n_plant / plant_s
+    workers = max(1, os.cpu_count() or 1)
+    return {
+        "mission_steps_per_s": mission_rate,
+        "mission_steps_per_s_median": n_missions * steps_per_mission / statistics.median(walls),
+        "plant_steps_per_s": plant_rate,
+        "mission_cost_plant_periods": plant_rate / mission_rate,
+        "mission_us_per_step": 1e6 / mission_rate,
+        "missions": n_missions,
+        "steps_per_mission": steps_per_mission,
+        "compile_s": compile_s,
+        "workers": workers,
+        "est_10000_missions_s": 10000 * steps_per_mission / (mission_rate * workers),
+        "boat": boat or "paper-sim",
+    }
+
+
+def _plant_block(x: np.ndarray, p: np.ndarray, n_sub: int) -> None:
+    from usv_salvage.batch.mission import plant_block
+
+    plant_block(x, p, n_sub, 1000)

@@ -141,6 +141,7 @@ class BoatFigures:
     surge_accel_mps2: float          # at rest, full ahead
     actuator_time_s: float           # propeller lag + a quarter of the range at the rate limit
     yaw_time_constant_s: float       # m_r / N_r at rest: 1 / |d(dr/dt)/dr| of the model
+    slip_coef_s: float               # steady sway per unit u r: v_ss = -slip_coef u r (sway row)
     stiffness0_1ps: float            # lambda(u) = stiffness0 + stiffness1 |u|
     stiffness1_1pm: float
     effect_left: tuple[float, float]     # (du, dr) per unit n|n| ahead, left propeller
@@ -252,6 +253,14 @@ def _figures(vessel: Any) -> BoatFigures:
     h = 1e-6
     yaw_tc = 2.0 * h / abs(_deriv(p, 0.0, 0.0, 0.0, h, 0.0, 0.0)[2]
                            - _deriv(p, 0.0, 0.0, 0.0, -h, 0.0, 0.0)[2])
+    # steady sway per unit (u r) from the sway row: 0 = dv/dv v + dv/dr r at speed u0
+    u0 = max(0.25 * top, 0.1)
+    hv = 1e-6
+    dv_dv = (_deriv(p, 0.0, u0, hv, 0.0, 0.0, 0.0)[1]
+             - _deriv(p, 0.0, u0, -hv, 0.0, 0.0, 0.0)[1]) / (2 * hv)
+    dv_dr = (_deriv(p, 0.0, u0, 0.0, hv, 0.0, 0.0)[1]
+             - _deriv(p, 0.0, u0, 0.0, -hv, 0.0, 0.0)[1]) / (2 * hv)
+    slip = abs(dv_dr / dv_dv) / u0 if dv_dv != 0.0 else 0.0
     # stiffness envelope over the speed range
     speeds = [-astern, -0.5 * astern, 0.0] + [f * top for f in (0.1, 0.25, 0.5, 0.75, 1.0)]
     lam0 = _jacobian_radius(p, 0.0, 0.0)
@@ -267,6 +276,7 @@ def _figures(vessel: Any) -> BoatFigures:
     return BoatFigures(top_speed_mps=float(top), top_speed_astern_mps=float(astern),
                        spin_rate_radps=spin, yaw_accel_radps2=yaw_acc, surge_accel_mps2=surge_acc,
                        actuator_time_s=actuator, yaw_time_constant_s=float(yaw_tc),
+                       slip_coef_s=float(slip),
                        stiffness0_1ps=lam0, stiffness1_1pm=lam1,
                        effect_left=el, effect_right=er, astern_ratio_left=al,
                        astern_ratio_right=ar)
