@@ -7,7 +7,7 @@ import pytest
 from usv_salvage.boat import BoatConfig, boat_presets, load_boat, preset_gains
 from usv_salvage.errors import ParameterError, ScenarioError
 from usv_salvage.params import TABLE1_GAINS
-from usv_salvage.salvage import SalvageController
+from usv_salvage.salvage import PaperSalvageController, SalvageController
 from usv_salvage.scenarios import load_scenario
 from usv_salvage.vessels import PAPER_SIM, SMALL_BOAT
 
@@ -51,10 +51,17 @@ def test_no_silent_table1_gains():
     with pytest.raises(ParameterError, match="gains"):
         preset_gains(SMALL_BOAT.replace(name="my-boat"))
     with pytest.raises(ParameterError, match="gains"):
-        SalvageController(PAPER_SIM.replace(name="heavier", m_u_kg=50.0))
-    ctrl = SalvageController.from_boat("paper-experiment")
+        PaperSalvageController(PAPER_SIM.replace(name="heavier", m_u_kg=50.0))
+    ctrl = PaperSalvageController.from_boat("paper-experiment")
     assert ctrl.gains == load_boat("paper-experiment").gains
     assert ctrl.params.workspace_radius_m == 2.13
+    # The default controller takes no PID gains at all (it inverts the boat's model), and the
+    # arm's reach is never a silent default.
+    ctrl = SalvageController.from_boat("paper-experiment")
+    assert not hasattr(ctrl, "gains")
+    assert ctrl.settings.workspace_radius_m == 2.13
+    with pytest.raises(ParameterError, match="workspace_radius_m"):
+        SalvageController(PAPER_SIM.replace(name="heavier", m_u_kg=50.0))
 
 
 def test_scenario_gains_default_to_the_boat_preset(tmp_path):

@@ -87,7 +87,10 @@ def test_run_seeds_are_spawned_children_of_the_campaign_seed():
 def test_shipped_ranges_file_parses_and_samples_within_bounds():
     ranges = load_ranges()
     assert set(ranges.inputs) <= set(MISSION_INPUT_KEYS)
-    assert ranges.scenario == "mission"
+    assert ranges.scenario == "rescue"          # the default (predictive) controller's mission
+    hard = load_ranges("hard")
+    assert set(hard.inputs) <= set(MISSION_INPUT_KEYS) and hard.scenario == "rescue"
+    assert hard.inputs["drift_speed_mps"][1] == 0.15 and hard.inputs["current_speed_mps"][1] == 0.5
     rng = np.random.default_rng(1)
     for _ in range(50):
         s = ranges.sample(rng)

@@ -13,7 +13,8 @@ import pytest
 from usv_salvage.errors import MeasurementError, ParameterError
 from usv_salvage.model import actuate_propeller
 from usv_salvage.params import PAPER_SIM
-from usv_salvage.salvage import REJECT_CODES, Phase, SalvageController, SalvageParams
+from usv_salvage.salvage import REJECT_CODES, Phase, SalvageParams
+from usv_salvage.salvage import PaperSalvageController as SalvageController
 from usv_salvage.scenarios import load_scenario, run_scenario
 from usv_salvage.scenarios.base import KIND_HANDLERS
 from usv_salvage.scenarios.kinds.target import build_controller

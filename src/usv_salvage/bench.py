@@ -79,7 +79,8 @@ def controller_state_bytes() -> dict[str, Any]:
     """Peak Python-heap bytes allocated to build one STT controller and run it for 100 periods
     (tracemalloc), i.e. the memory the algorithm itself needs on a boat's computer."""
     from usv_salvage.params import PAPER_SIM
-    from usv_salvage.salvage import SalvageController, SalvageParams
+    from usv_salvage.salvage import PaperSalvageController as SalvageController
+    from usv_salvage.salvage import SalvageParams
     from usv_salvage.types import VesselState
 
     def run() -> None:

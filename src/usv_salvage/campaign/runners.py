@@ -99,17 +99,33 @@ def _apply_current_and_heading(sc, sample: dict[str, float]):
 def with_boat(sc, boat: str | None):
     """The scenario run on another boat (`boat.load_boat`: a preset name, a DIR written by
     `onboard`, or a boat.toml): its vessel, its gains and its [salvage] settings (the arm's
-    workspace radius at least) replace the scenario's."""
+    workspace radius at least) replace the scenario's.
+
+    Mission definition for another boat: the same transit-time budget. The time limit is the
+    scenario's multiplied by (transit speed of the scenario's boat / transit speed of this
+    boat), never shortened (transit speeds as the predictive controller derives them, see
+    `salvage.mission.settings`): a 300 m target is as far for a 6 m boat at 5 m/s in 400 s as
+    for one at 1.7 m/s in 1190 s. Single runs (`run --boat`) use the same rule."""
     if boat is None:
         return sc
     from usv_salvage.boat import load_boat
+    from usv_salvage.scenarios.kinds.target import read_controller_choice, read_mission_settings
 
     cfg = load_boat(boat)
     sections = copy.deepcopy(sc.sections)
     salvage = dict(sections.get("salvage", {}))
     salvage.update(cfg.salvage)
     sections["salvage"] = salvage
-    return replace(sc, vessel=cfg.vessel, gains=cfg.gains, sections=sections)
+    out = replace(sc, vessel=cfg.vessel, gains=cfg.gains, sections=sections)
+    if sc.kind == "mission" and read_controller_choice(sc) == "predictive":
+        from usv_salvage.salvage.mission.settings import derive
+
+        base = derive(sc.vessel, read_mission_settings(sc), sc.dt_control_s)["transit_speed_mps"]
+        new = derive(out.vessel, read_mission_settings(out), out.dt_control_s)["transit_speed_mps"]
+        if new < base:
+            duration = round(sc.duration_s * base / new / sc.dt_control_s) * sc.dt_control_s
+            out = replace(out, duration_s=float(round(duration, 6)))
+    return out
 
 
 class MissionRun:

@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 
 from usv_salvage.angles import wrap_angle
-from usv_salvage.errors import MeasurementError
+from usv_salvage.errors import MeasurementError, ParameterError
 from usv_salvage.salvage.mission import layout as LY
 from usv_salvage.salvage.mission.kernels import mission_step
 from usv_salvage.salvage.mission.settings import BEARING_FRAMES, DerivedSettings, MissionSettings, derive
-from usv_salvage.types import ControlOutput, PropellerCommand, VesselState
+from usv_salvage.types import ControlOutput, PropellerCommand
 
 PHASE_NAMES = ("waiting", "rapid_approach", "braking", "terminal_tracking", "holding", "target_lost")
 REJECT_CODES = {
@@ -56,14 +56,48 @@ class PredictiveSalvageController:
     name = "predictive"
 
     def __init__(self, vessel: Any, settings: MissionSettings | None = None, dt_s: float = 0.1) -> None:
+        if settings is None:
+            raise ParameterError("settings", None, "a MissionSettings with at least the arm's "
+                                 "workspace_radius_m (or build it from a boat: "
+                                 "SalvageController.from_boat(...))", "salvage")
+        if not isinstance(settings, MissionSettings):
+            raise ParameterError("settings", settings, "a MissionSettings", "salvage")
         self.vessel = vessel
-        self.settings = settings if settings is not None else MissionSettings()
+        self.settings = settings
         self.derived: DerivedSettings = derive(vessel, self.settings, dt_s)
         self.q = self.derived.as_array()
         self.p = vessel.as_array()
         self.cs = LY.initial_state()
         self.out = np.zeros(LY.N_OUT)
         self.reset()
+
+    @classmethod
+    def from_boat(cls, boat: Any, **kw: Any) -> Any:
+        """The controller for a boat: a preset name, a DIR written by `onboard`, a boat.toml or a
+        `BoatConfig`. Its [salvage] section holds `MissionSettings` fields (workspace_radius_m at
+        least); `controller = "paper"` there gives the published STT instead
+        (`salvage.PaperSalvageController`, with the boat's gains and `SalvageParams` fields)."""
+        from usv_salvage.boat import load_boat
+
+        cfg = load_boat(boat)
+        values = dict(cfg.salvage)
+        choice = values.pop("controller", "predictive")
+        if choice == "paper":
+            from usv_salvage.salvage.controller import SalvageController as Paper
+            from usv_salvage.salvage.params import SalvageParams
+
+            try:
+                params = SalvageParams.from_mapping(values)
+            except ParameterError as exc:
+                raise ParameterError(f"salvage.{exc.field}", exc.value, exc.expected, cfg.source) from None
+            return Paper(cfg.vessel, params, gains=cfg.gains, **kw)
+        if choice != "predictive":
+            raise ParameterError("salvage.controller", choice, "'predictive' or 'paper'", cfg.source)
+        try:
+            settings = MissionSettings.from_mapping(values)
+        except ParameterError as exc:
+            raise ParameterError(f"salvage.{exc.field}", exc.value, exc.expected, cfg.source) from None
+        return cls(cfg.vessel, settings, **kw)
 
     # --- state ---------------------------------------------------------------------------------
 
@@ -167,8 +201,3 @@ class PredictiveSalvageController:
         return out
 
 
-def _demo() -> None:  # pragma: no cover - a quick manual check
-    from usv_salvage.params import PAPER_SIM
-
-    ctrl = PredictiveSalvageController(PAPER_SIM, MissionSettings(workspace_radius_m=6.25))
-    print(ctrl.update(0.0, VesselState(), 0.8, 300.0))

@@ -90,7 +90,7 @@ class MissionSettings(_Validated):
     _where: ClassVar[str] = "salvage"
 
     # --- the short list -------------------------------------------------------------------
-    workspace_radius_m: float = _pos(6.25)
+    workspace_radius_m: float = field(metadata={"check": check_positive})
     target_radius_m: float = _pos(0.3)
     transit_speed_mps: float | None = _opt()
     approach_speed_mps: float | None = _opt()

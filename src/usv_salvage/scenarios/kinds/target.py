@@ -7,7 +7,7 @@
                 outlier_probability, fov_rad, fov_centre_rad (all optional;
                 a noisy sensor needs `usv-salvage run --seed N`)
     [salvage]   controller = "predictive" (kind mission's default: salvage.mission) or "paper"
-                (the published STT, salvage.SalvageController; kind target always uses it).
+                (the published STT, salvage.PaperSalvageController; kind target always uses it).
                 "paper": any `SalvageParams` field (workspace_radius_m, approach_speed_mps, ...),
                 and a [salvage.estimator] table of `EstimatorParams` fields; its bearing_std_rad /
                 range_std_m default to the [sensor]'s (never below the EstimatorParams
@@ -19,7 +19,7 @@
     [summary]   capture_window_s = 10.0 (how long the target must stay captured at the end)
 
 The system is `salvage.mission.PredictiveSalvageController` (kind "mission", default) or
-`salvage.SalvageController` (rapid approach off for kind "target").
+`salvage.PaperSalvageController` (rapid approach off for kind "target").
 
 Summary keys: final_distance_m, min_distance_m, workspace_radius_m, captured (the *true* target
 is within the workspace radius and on the starboard half at the end and has been for the last
@@ -43,7 +43,7 @@ import numpy as np
 
 from usv_salvage.angles import wrap_angle
 from usv_salvage.errors import ParameterError
-from usv_salvage.salvage import SalvageController, SalvageParams
+from usv_salvage.salvage import PaperSalvageController, SalvageParams
 from usv_salvage.salvage.mission import MissionSettings, PredictiveSalvageController
 from usv_salvage.salvage.mission.settings import settings_fields
 from usv_salvage.salvage.params import EstimatorParams
@@ -203,12 +203,12 @@ def read_summary_settings(scenario: Scenario) -> float:
     return window
 
 
-def build_controller(scenario: Scenario) -> SalvageController | PredictiveSalvageController:
+def build_controller(scenario: Scenario) -> PaperSalvageController | PredictiveSalvageController:
     if read_controller_choice(scenario) == "predictive":
         return PredictiveSalvageController(scenario.vessel, read_mission_settings(scenario),
                                            scenario.dt_control_s)
     law, overrides = read_guidance(scenario)
-    return SalvageController(scenario.vessel, read_salvage(scenario), scenario.gains, law, overrides)
+    return PaperSalvageController(scenario.vessel, read_salvage(scenario), scenario.gains, law, overrides)
 
 
 def workspace_radius(scenario: Scenario) -> float:
@@ -346,7 +346,7 @@ class _TargetKindBase:
             read_guidance(scenario)
         read_summary_settings(scenario)
 
-    def build(self, scenario: Scenario) -> SalvageController:
+    def build(self, scenario: Scenario) -> PaperSalvageController | PredictiveSalvageController:
         return build_controller(scenario)
 
     def environment(self, scenario: Scenario) -> Environment:
