@@ -184,6 +184,7 @@ from usv_salvage.salvage.mission.layout import (
     Q_LA_MIN,
     Q_LA_TIME,
     Q_LEEWAY_MIN,
+    Q_LEEWAY_PRIOR,
     Q_LOST,
     Q_NSTEPS,
     Q_OBS_TAU_W,
@@ -305,20 +306,37 @@ def _measurement(q, ox, oy, bearing, rng):
 
 
 @njit
-def _kf_init(cs, q, zx, zy, r00, r01, r11):
+def _kf_init(cs, q, zx, zy, r00, r01, r11, keep_velocity):
+    """(Re)start the filter on a measurement; `keep_velocity`: a re-start after consecutive gate
+    rejections keeps the velocity estimate and its covariance (the target was found elsewhere,
+    it did not change how it drifts)."""
+    vx = cs[CS_KVX]
+    vy = cs[CS_KVY]
+    pvv0 = cs[CS_P0 + 10]
+    pvv1 = cs[CS_P0 + 11]
+    pvv2 = cs[CS_P0 + 14]
+    pvv3 = cs[CS_P0 + 15]
     cs[CS_KX] = zx
     cs[CS_KY] = zy
-    cs[CS_KVX] = 0.0
-    cs[CS_KVY] = 0.0
     for i in range(16):
         cs[CS_P0 + i] = 0.0
     cs[CS_P0 + 0] = r00
     cs[CS_P0 + 1] = r01
     cs[CS_P0 + 4] = r01
     cs[CS_P0 + 5] = r11
-    v2 = q[Q_EST_V0] ** 2
-    cs[CS_P0 + 10] = v2
-    cs[CS_P0 + 15] = v2
+    if keep_velocity:
+        cs[CS_KVX] = vx
+        cs[CS_KVY] = vy
+        cs[CS_P0 + 10] = pvv0
+        cs[CS_P0 + 11] = pvv1
+        cs[CS_P0 + 14] = pvv2
+        cs[CS_P0 + 15] = pvv3
+    else:
+        cs[CS_KVX] = 0.0
+        cs[CS_KVY] = 0.0
+        v2 = q[Q_EST_V0] ** 2
+        cs[CS_P0 + 10] = v2
+        cs[CS_P0 + 15] = v2
     cs[CS_KF_INIT] = 1.0
     cs[CS_KF_REJ] = 0.0
 
@@ -353,7 +371,7 @@ def kf_update(cs, q, ox, oy, bearing, rng):
     """Fuse one global bearing/range observation; False if the gate rejected it."""
     zx, zy, r00, r01, r11 = _measurement(q, ox, oy, bearing, rng)
     if cs[CS_KF_INIT] < 0.5:
-        _kf_init(cs, q, zx, zy, r00, r01, r11)
+        _kf_init(cs, q, zx, zy, r00, r01, r11, False)
         return True
     P = cs[CS_P0:CS_P0 + 16]
     iy0 = zx - cs[CS_KX]
@@ -364,7 +382,7 @@ def kf_update(cs, q, ox, oy, bearing, rng):
     s11 = P[5] + r11
     det = s00 * s11 - s01 * s10
     if not det > 0.0:
-        _kf_init(cs, q, zx, zy, r00, r01, r11)
+        _kf_init(cs, q, zx, zy, r00, r01, r11, False)
         return True
     i00 = s11 / det
     i01 = -s01 / det
@@ -376,7 +394,7 @@ def kf_update(cs, q, ox, oy, bearing, rng):
     if sig > q[Q_EST_GATE]:
         cs[CS_KF_REJ] += 1.0
         if cs[CS_KF_REJ] >= q[Q_EST_REINIT] - 0.5:
-            _kf_init(cs, q, zx, zy, r00, r01, r11)
+            _kf_init(cs, q, zx, zy, r00, r01, r11, True)
             return True
         return False
     cs[CS_KF_REJ] = 0.0
@@ -952,8 +970,14 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
     wy = cs[CS_OBS_WY]
     xt = cs[CS_KX]
     yt = cs[CS_KY]
-    vtx = cs[CS_KVX]
-    vty = cs[CS_KVY]
+    # A floating target drifts with the water (section 2.1): the velocity the policy and the
+    # planner use is the water's plus the estimated drift through it, shrunk by how uncertain
+    # the estimate is against a prior leeway scale (a just-started filter says "moves with the
+    # water", a settled one says what it measured).
+    sv2 = 0.5 * (cs[CS_P0 + 10] + cs[CS_P0 + 15])
+    k_v = q[Q_LEEWAY_PRIOR] ** 2 / (q[Q_LEEWAY_PRIOR] ** 2 + sv2)
+    vtx = wx + k_v * (cs[CS_KVX] - wx)
+    vty = wy + k_v * (cs[CS_KVY] - wy)
     dist = math.sqrt((xt - x) ** 2 + (yt - y) ** 2)
     xb, yb = body_offset(x, y, psi, xt, yt)
     captured = has_est and in_starboard_workspace(xb, yb, q[Q_RW])

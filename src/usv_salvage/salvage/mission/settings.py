@@ -29,7 +29,7 @@ half of what the boat can do, the rest is margin for model error and disturbance
     yaw_rate_cap         = min(ETA x spin rate, 2 approach / L)   (hull ends no faster than
                            the approach speed)
     yaw_accel            = ETA x yaw acceleration at full differential thrust, at rest
-    tau_speed            = max(3 dt, delay)               (the propellers' reversal time)
+    tau_speed            = max(3 dt, 2 delay)           (twice the propellers' reversal time)
     tau_yaw_rate         = max(3 dt, min(delay, yaw time constant m_r / N_r at rest)): no slower
                            than the boat turns by itself (a boat with much yaw authority needs
                            small propeller changes, far below a full reversal)
@@ -391,7 +391,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
     r_cap = min(eta * fig.spin_rate_radps, 2.0 * u_app / L)
     alpha = eta * fig.yaw_accel_radps2
     tau_r = max(3.0 * dt_s, min(fig.yaw_time_constant_s, delay))
-    tau_u = max(3.0 * dt_s, delay)
+    tau_u = max(3.0 * dt_s, 2.0 * delay)
     tau_psi = 4.0 * tau_r
     horizon = (settings.horizon_s if settings.horizon_s is not None
                else min(max(1.5 * (t_stop + 0.5 * math.pi / r_cap), 10.0), 40.0))
@@ -435,7 +435,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "inv11": float(inv[1, 1]),
         "leeway_min_mps": 0.02, "speed_blend_mps": max(u_rev, 1e-3), "go_heading_error_rad": 0.3,
         "w_fov": 0.5, "actuator_delay_s": delay,
-        "tilt_speed_mps": u_app,
+        "tilt_speed_mps": u_app, "leeway_prior_mps": 0.1,
         "yaw_accel_max_radps2": fig.yaw_accel_radps2, "accel_max_mps2": fig.surge_accel_mps2,
 
     }
