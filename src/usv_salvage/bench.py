@@ -134,6 +134,18 @@ def run_bench(include_reproduce: bool = True, progress=None) -> dict[str, Any]:
     say("STT control cycle (mission)")
     stt = control_cycle_latency("mission")
     out.update(stt_cycle_median_us=stt["median_us"], stt_cycle_p99_us=stt["p99_us"])
+    say("predictive controller cycle (rescue)")
+    pred = control_cycle_latency("rescue")
+    out.update(predictive_cycle_median_us=pred["median_us"], predictive_cycle_p99_us=pred["p99_us"],
+               predictive_cycle_max_us=pred["max_us"])
+    say("Monte Carlo missions (compiled mission loop, one core) and the bare plant kernel")
+    from usv_salvage.batch.throughput import measure_mission_throughput
+
+    mis = measure_mission_throughput()
+    out.update(mission_steps_per_s=mis["mission_steps_per_s"],
+               mission_plant_steps_per_s=mis["plant_steps_per_s"],
+               mission_cost_plant_periods=mis["mission_cost_plant_periods"],
+               mission_est_10000_s=mis["est_10000_missions_s"], mission_workers=mis["workers"])
     say("closed-loop simulation throughput (one vessel)")
     sim = measure_sim_throughput()
     out.update(sim_steps_per_s=sim["sim_steps_per_s"], sim_compile_s=sim.get("compile_s"))
@@ -162,6 +174,12 @@ def format_table(res: dict[str, Any]) -> str:
         ("LOS control cycle, median", f("los_cycle_median_us") + " us", ""),
         ("LOS control cycle, p99", f("los_cycle_p99_us") + " us", ""),
         ("STT (mission) control cycle, median", f("stt_cycle_median_us") + " us", ""),
+        ("predictive controller (rescue) cycle, median", f("predictive_cycle_median_us") + " us", ""),
+        ("predictive controller (rescue) cycle, p99", f("predictive_cycle_p99_us") + " us", ""),
+        ("Monte Carlo missions, one core", f("mission_steps_per_s", "{:,.0f}") + " steps/s", ""),
+        ("  same run: bare plant kernel", f("mission_plant_steps_per_s", "{:,.0f}") + " steps/s", ""),
+        ("  mission step / plant step", f("mission_cost_plant_periods", "{:.1f}") + " x", ""),
+        ("  10,000 missions on all cores (est.)", f("mission_est_10000_s", "{:,.0f}") + " s", ""),
         ("closed-loop sim, one vessel", f("sim_steps_per_s", "{:,.0f}") + " steps/s", ""),
         ("batch, 1,000 vessels", f("batch_vessel_steps_per_s", "{:,.0f}") + " vessel-steps/s", ""),
         ("reproduce wall time (warm)", f("reproduce_wall_s") + " s", ""),

@@ -815,14 +815,17 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
         cand[n, 3] = cs[CS_TH_A]
         cand[n, 4] = u_cap
         n += 1
-    # 2. the key-point reference
+    # 2. the key-point reference (unless the warm start is it, to a small fraction of a step)
     psi_kp = _nominal_heading(x, y, xt, yt, q)
-    cand[n, 0] = KIND_GOAL
-    cand[n, 1] = psi_kp
-    cand[n, 2] = d_star
-    cand[n, 3] = 0.0
-    cand[n, 4] = u_cap
-    n += 1
+    same = (n == 1 and cand[0, 2] == d_star and cand[0, 3] == 0.0
+            and abs(wrap_angle(cand[0, 1] - psi_kp)) < 0.1 * q[Q_DPSI])
+    if not same:
+        cand[n, 0] = KIND_GOAL
+        cand[n, 1] = psi_kp
+        cand[n, 2] = d_star
+        cand[n, 3] = 0.0
+        cand[n, 4] = u_cap
+        n += 1
     # 3. neighbours of the warm start (or of the reference): two per re-plan, in turn
     base = 0
     nb = np.empty((8, 4))
