@@ -10,7 +10,9 @@ Common fields (all kinds):
     [controller]    gains = "boat" (default: the gains of the boat preset the vessel comes from;
                     a custom vessel must give its own), "table1", a table k_vp..k_hd, or
                     gains_file = "tuned.toml"
-    [current]       speed_mps, direction_rad (direction the water flows towards; default none)
+    [current]       speed_mps, direction_rad (direction the water flows towards; default none),
+                    optional gust: gust_speed_mps, gust_period_s (60), gust_direction_rad,
+                    gust_phase_rad (sim.environment: c(t) = c + g e sin(2 pi t / T + phase))
 Kind-specific sections (`command`, `path`, `guidance`, `target`, `sensor`, ...) are read by the
 kind's handler (see `KIND_HANDLERS`).
 
@@ -50,6 +52,7 @@ from usv_salvage.limits import (
 from usv_salvage.params import TABLE1_GAINS, ControllerGains
 from usv_salvage.scenarios.fields import Section
 from usv_salvage.sim import ControlSystem, Environment, Plant, SimResult, VesselPlant, simulate
+from usv_salvage.sim.environment import NO_GUST, Gust
 from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
 from usv_salvage.types import VesselState
 from usv_salvage.vessels import Vessel
@@ -81,6 +84,7 @@ class Scenario:
     sections: dict[str, Any] = field(default_factory=dict)
     base_dir: Path | None = None
     seed: int = 0
+    gust: Gust = NO_GUST
 
     def section(self, key: str) -> Section:
         return Section(self.sections.get(key, {}), self.source, key)
@@ -102,11 +106,32 @@ class Scenario:
         sections = copy.deepcopy(self.sections)
         if "salvage" in sections or self.kind in ("mission", "target"):
             sections["salvage"] = {**sections.get("salvage", {}), **copy.deepcopy(cfg.salvage)}
-        return replace(self, vessel=cfg.vessel, gains=cfg.gains, sections=sections)
+        out = replace(self, vessel=cfg.vessel, gains=cfg.gains, sections=sections)
+        return out._with_transit_budget_of(self)
+
+    def _with_transit_budget_of(self, original: Scenario) -> Scenario:
+        """A mission moved to another boat keeps its transit-time budget: the time limit is the
+        original's times (original boat's transit speed / this boat's), never shortened (transit
+        speeds as the predictive controller derives them, `salvage.mission.settings`): a 300 m
+        target is as far for a 6 m boat at 5 m/s in 400 s as for one at 1.7 m/s in 1190 s."""
+        from usv_salvage.scenarios.kinds.target import read_controller_choice, read_mission_settings
+
+        if self.kind != "mission" or read_controller_choice(self) != "predictive":
+            return self
+        from usv_salvage.salvage.mission.settings import derive
+
+        base = derive(original.vessel, read_mission_settings(original),
+                      original.dt_control_s)["transit_speed_mps"]
+        new = derive(self.vessel, read_mission_settings(self), self.dt_control_s)["transit_speed_mps"]
+        if new >= base:
+            return self
+        duration = round(original.duration_s * base / new / self.dt_control_s) * self.dt_control_s
+        return replace(self, duration_s=float(round(duration, 6)))
 
     @property
     def environment(self) -> Environment:
-        return Environment.from_current(self.current_speed_mps, self.current_direction_rad)
+        return Environment.from_current(self.current_speed_mps, self.current_direction_rad,
+                                        gust=self.gust)
 
     @property
     def plant(self) -> VesselPlant:
@@ -224,6 +249,12 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
     cur = root.section("current", {})
     current_speed = cur.number("speed_mps", 0.0, min_value=0.0)
     current_dir = cur.number("direction_rad", 0.0, max_abs=ANGLE_LIMIT_RAD)
+    gust = NO_GUST
+    if any(cur.has(k) for k in ("gust_speed_mps", "gust_period_s", "gust_direction_rad", "gust_phase_rad")):
+        gust = Gust(speed_mps=cur.number("gust_speed_mps", 0.0, min_value=0.0),
+                    period_s=cur.number("gust_period_s", 60.0, positive=True),
+                    direction_rad=cur.number("gust_direction_rad", 0.0, max_abs=ANGLE_LIMIT_RAD),
+                    phase_rad=cur.number("gust_phase_rad", 0.0, max_abs=ANGLE_LIMIT_RAD))
     cur.finish()
 
     sections: dict[str, Any] = {}
@@ -236,6 +267,7 @@ def parse_scenario(data: dict[str, Any], source: str, base_dir: Path | None = No
         initial_state=initial, gains=gains, duration_s=duration_s, dt_control_s=dt_s,
         plant_substep_s=substep_s, current_speed_mps=current_speed,
         current_direction_rad=current_dir, sections=sections, base_dir=base_dir, seed=seed,
+        gust=gust,
     )
     validate_scenario(scenario)
     return scenario
@@ -293,6 +325,10 @@ def check_common(scenario: Scenario) -> None:
         raise err("current.speed_mps", f"expected a current <= {top:.4g} m/s (the top speed of vessel "
                   f"{scenario.vessel.name!r} through the water: against a faster current it cannot "
                   f"make headway), got {scenario.current_speed_mps!r}")
+    peak = scenario.current_speed_mps + scenario.gust.speed_mps
+    if peak > top:
+        raise err("current.gust_speed_mps", f"expected speed_mps + gust_speed_mps <= {top:.4g} m/s "
+                  f"(the top speed of vessel {scenario.vessel.name!r}), got {peak!r}")
     if abs(scenario.current_direction_rad) > ANGLE_LIMIT_RAD:
         raise err("current.direction_rad", f"expected |direction_rad| <= {ANGLE_LIMIT_RAD:g}, got "
                   f"{scenario.current_direction_rad!r}")

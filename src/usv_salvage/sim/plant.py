@@ -10,10 +10,11 @@ A plant is anything with these two methods (`Plant`, a `typing.Protocol`; no bas
     step(t_s, n_left_cmd_rps, n_right_cmd_rps, dt_s, environment) -> (state, n_left_rps, n_right_rps)
         apply the propeller commands of the control period [t_s, t_s + dt_s] (left = port) through
         the plant's own actuators, integrate over the period in the water of `environment`
-        (`sim.Environment`: current_x_mps / current_y_mps, the water's velocity over ground), and
+        (`sim.Environment`: `current_at(t_s)`, the water's velocity over ground with any gust), and
         return the state at t_s + dt_s and the propeller speeds actually applied over the
         period. The loop copies the returned state, so a plant may return its own buffer.
-        A plant raises FloatingPointError when its state stops being finite.
+        A plant raises FloatingPointError (e.g. `errors.DivergenceError`) when its state stops
+        being finite.
 
 The plant owns its state between `reset` and the end of a run; the loop calls `reset` before
 every run, so one plant object serves many runs one after another (not concurrently). A plant
@@ -123,8 +124,8 @@ class VesselPlant:
         self._n[0] = n_l
         self._n[1] = n_r
         x = self._x
-        advance_state(x, n_l, n_r, p, environment.current_x_mps, environment.current_y_mps, dt_s,
-                      self.substeps(dt_s), x)
+        cur_x, cur_y = environment.current_at(t_s)
+        advance_state(x, n_l, n_r, p, cur_x, cur_y, dt_s, self.substeps(dt_s), x)
         if not np.all(np.isfinite(x)):
             raise DivergenceError(f"t = {t_s + dt_s:.2f} s: the vessel state became non-finite "
                                   f"({x.tolist()}); the plant sub-step {self.substep_s} s "

@@ -89,7 +89,7 @@ def simulate(
         t = float(time_s[k])
         states[k] = x
         vessel_state = VesselState.from_array(x)
-        seen = env.observe_target(t, x[0], x[1], rng)
+        seen = env.observe_target(t, x[0], x[1], rng, x[2])
         if env.target is not None:
             target_xy[k] = env.target.position(t)  # type: ignore[index]
         obs = Observation(t, vessel_state, *(seen if seen is not None else (None, None)))
