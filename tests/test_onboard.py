@@ -17,7 +17,7 @@ from usv_salvage.boat import load_boat
 from usv_salvage.cli import main
 from usv_salvage.identify import identify, trial_log_from_columns, trial_plan
 from usv_salvage.onboard import verify_scenario
-from usv_salvage.salvage import SalvageController
+from usv_salvage.salvage import PaperSalvageController, SalvageController
 
 SIZES = {"cat-2m": (2.0, 1.08, 1.5), "mono-5m": (5.0, 2.0, 3.0)}   # length, beam, workspace radius
 
@@ -67,8 +67,11 @@ def test_onboard_writes_a_boat_that_everything_reads(boat_dir, capsys):
     assert boat.vessel.kind == "general" and boat.salvage["workspace_radius_m"] == 1.5
     assert {"identification", "verification"} <= set(boat.sections)
     assert (out / "report.md").exists() and (out / "identification.png").exists()
-    ctrl = SalvageController.from_boat(out)
-    assert ctrl.vessel == boat.vessel and ctrl.gains == boat.gains
+    ctrl = SalvageController.from_boat(out)      # the predictive controller: no PID gains
+    assert ctrl.vessel == boat.vessel
+    assert ctrl.settings.workspace_radius_m == 1.5
+    paper = PaperSalvageController.from_boat(out)  # the published STT flies the tuned gains
+    assert paper.vessel == boat.vessel and paper.gains == boat.gains
     assert main(["run", "mission", "--boat", str(out), "--json", "--no-plot", "--out",
                  str(out / "run")]) == 0
     run = json.loads(capsys.readouterr().out)

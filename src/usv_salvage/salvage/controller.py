@@ -149,8 +149,9 @@ class SalvageController:
         """The controller for a boat: a preset name, a directory written by `onboard`, a boat.toml
         or a `BoatConfig` (vessel, gains and [salvage] settings from it)."""
         cfg = load_boat(boat)
+        values = {k: v for k, v in cfg.salvage.items() if k != "controller"}  # this class is the choice
         try:
-            params = SalvageParams.from_mapping(cfg.salvage)
+            params = SalvageParams.from_mapping(values)
         except ParameterError as exc:
             raise ParameterError(f"salvage.{exc.field}", exc.value, exc.expected, cfg.source) from None
         return cls(cfg.vessel, params, gains=cfg.gains, **kw)
