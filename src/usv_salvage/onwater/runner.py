@@ -1,0 +1,366 @@
+"""The companion's loop: a fixed control period around `CompanionCore`, with the I/O.
+
+Each period: read what the link and the target feed have received, assemble the own state and
+the target observation, run `CompanionCore.step`, send its command, record the period. The
+period is kept by sleeping to the next multiple of it; a period whose work ends after its
+deadline is counted as missed (and the loop resumes at the next future slot, no burst of
+catch-up cycles). Nothing received can raise out of the loop; SIGINT/SIGTERM (or `stop()`)
+end it after a last command that releases the RC overrides (thrust) or stops (GUIDED).
+
+Clock: `time.monotonic()` times `time_scale` (1 on a boat; N for a simulator running N times
+faster than real time, e.g. ArduPilot SITL with `--speedup N`), so every period, age and
+timeout is in the autopilot's seconds.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from usv_salvage.onwater.autopilot import AutopilotConfig
+from usv_salvage.onwater.boat import CompanionBoat
+from usv_salvage.onwater.core import CompanionCore, CompanionSettings, CycleInputs, CycleOutputs, mode_name
+from usv_salvage.onwater.feed import TargetFeed, TargetObservation
+from usv_salvage.onwater.frames import Datum, bow_bearing_to_global, local_to_polar, polar_to_local
+from usv_salvage.onwater.link import MavlinkLink
+from usv_salvage.onwater.navigation import NavigationAssembler
+from usv_salvage.onwater.recorder import FlightRecorder
+
+EKF_POS_HORIZ_ABS = 0x10
+EKF_CONST_POS_MODE = 0x80
+STREAM_REQUEST_INTERVAL_S = 5.0
+PARAM_WAIT_S = 5.0
+
+
+class ScaledClock:
+    """Monotonic seconds since construction, times `scale`."""
+
+    def __init__(self, scale: float = 1.0) -> None:
+        self.scale = float(scale)
+        self._m0 = time.monotonic()
+
+    def now(self) -> float:
+        return (time.monotonic() - self._m0) * self.scale
+
+    def sleep_until(self, t_s: float) -> None:
+        dt = (t_s - self.now()) / self.scale
+        if dt > 0:
+            time.sleep(dt)
+
+
+def controller_factory_for(boat: CompanionBoat, controller_class: Any = None) -> Callable[[], Any]:
+    """Builds `controller_class(vessel, salvage, gains)` (default `SalvageController`)."""
+    if controller_class is None:
+        from usv_salvage.salvage import SalvageController
+
+        controller_class = SalvageController
+    return lambda: controller_class(boat.vessel, boat.salvage, boat.gains)
+
+
+@dataclass
+class RunSummary:
+    cycles: int = 0
+    missed_deadlines: int = 0
+    max_lateness_s: float = 0.0
+    max_work_s: float = 0.0
+    state: str = ""
+    reason: str = ""
+    events: list[tuple[float, str]] = field(default_factory=list)
+    feed: dict[str, int] = field(default_factory=dict)
+    link_errors: dict[str, int] = field(default_factory=dict)
+    nav_rejected: dict[str, int] = field(default_factory=dict)
+    commands: dict[str, int] = field(default_factory=dict)
+    log: str | None = None
+    parameter_mismatches: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dict(self.__dict__)
+        d["events"] = [[t, e] for t, e in self.events]
+        d["parameter_mismatches"] = {k: list(v) for k, v in self.parameter_mismatches.items()}
+        return d
+
+
+class Companion:
+    """The MAVLink companion: `Companion(...).run(duration_s)`."""
+
+    def __init__(self, connect: str | MavlinkLink, boat: CompanionBoat, target: TargetFeed,
+                 settings: CompanionSettings | None = None, rate_hz: float = 10.0,
+                 log_path: str | Path | None = None, datum: Datum | None = None,
+                 time_scale: float = 1.0, controller_class: Any = None,
+                 on_cycle: Callable[[CycleInputs, CycleOutputs], None] | None = None,
+                 say: Callable[[str], None] | None = None) -> None:
+        from usv_salvage.errors import ParameterError
+
+        if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 0.5 <= rate_hz <= 100.0):
+            raise ParameterError("rate_hz", rate_hz, "a control rate in [0.5, 100] Hz", "companion")
+        if not (isinstance(time_scale, int | float) and math.isfinite(time_scale) and 0 < time_scale <= 100):
+            raise ParameterError("time_scale", time_scale, "a number in (0, 100]", "companion")
+        self.boat = boat
+        self.settings = settings if settings is not None else CompanionSettings()
+        self.period_s = 1.0 / float(rate_hz)
+        self.rate_hz = float(rate_hz)
+        self.clock = ScaledClock(time_scale)
+        self.time_scale = float(time_scale)
+        self.link = connect if isinstance(connect, MavlinkLink) else MavlinkLink(connect)
+        self.feed = target
+        self.feed.time_scale = self.time_scale
+        self.nav = NavigationAssembler(datum)
+        self.controller_class = controller_class
+        self.core = CompanionCore(self.settings, controller_factory_for(boat, controller_class),
+                                  boat.vessel.n_max_rps, boat.autopilot)
+        self.on_cycle = on_cycle
+        self.say = say or (lambda _m: None)
+        self.log_path = Path(log_path) if log_path is not None else None
+        self.recorder: FlightRecorder | None = None
+        self._stop = threading.Event()
+        self.stop_reason = ""
+        # autopilot state
+        self._hb_at: float | None = None
+        self._mode: int | None = None
+        self._armed = False
+        self._ekf_flags: int | None = None
+        self._ekf_at = -math.inf
+        self._last_streams_request = -math.inf
+        self._last_heartbeat_sent = -math.inf
+        self.params: dict[str, float] = {}
+        self.summary = RunSummary()
+        self._target_xy: tuple[float, float] | None = None
+
+    # --- control --------------------------------------------------------------------------------
+
+    def stop(self, reason: str = "stop requested") -> None:
+        self.stop_reason = reason
+        self._stop.set()
+
+    def _install_signals(self) -> list[tuple[int, Any]]:
+        if threading.current_thread() is not threading.main_thread():
+            return []
+        old = []
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old.append((sig, signal.getsignal(sig)))
+            signal.signal(sig, lambda s, _f: self.stop(signal.Signals(s).name))
+        return old
+
+    def meta(self) -> dict[str, Any]:
+        import usv_salvage
+
+        cls = self.controller_class
+        if cls is None:
+            from usv_salvage.salvage import SalvageController as cls  # noqa: N813
+        b = self.boat
+        return {"format": "usv-salvage flight log 1", "package_version": getattr(usv_salvage, "__version__", ""),
+                "boat": b.name, "vessel": b.vessel.to_dict(), "gains": b.gains.to_dict(),
+                "salvage": b.salvage.to_dict(), "autopilot": b.autopilot.to_dict(),
+                "settings": self.settings.to_dict(), "rate_hz": self.rate_hz, "time_scale": self.time_scale,
+                "controller_class": f"{cls.__module__}.{cls.__qualname__}", "connect": self.link.url,
+                "datum": None if self.nav.datum is None else self.nav.datum.__dict__}
+
+    # --- the loop -------------------------------------------------------------------------------
+
+    def run(self, duration_s: float | None = None) -> RunSummary:
+        old = self._install_signals()
+        if self.log_path is not None:
+            self.recorder = FlightRecorder(self.log_path, self.meta())
+            self.summary.log = str(self.log_path)
+        t0 = self.clock.now()
+        k = 0
+        s = self.summary
+        try:
+            while not self._stop.is_set():
+                deadline = t0 + (k + 1) * self.period_s
+                if duration_s is not None and self.clock.now() - t0 >= duration_s:
+                    self.stop_reason = self.stop_reason or "duration reached"
+                    break
+                start = self.clock.now()
+                try:
+                    self._cycle(start)
+                except Exception as exc:  # noqa: BLE001 -- a bug in I/O code must not kill the loop
+                    self.summary.link_errors[f"cycle_{type(exc).__name__}"] = \
+                        self.summary.link_errors.get(f"cycle_{type(exc).__name__}", 0) + 1
+                end = self.clock.now()
+                s.cycles += 1
+                s.max_work_s = max(s.max_work_s, end - start)
+                if end > deadline:
+                    s.missed_deadlines += 1
+                    s.max_lateness_s = max(s.max_lateness_s, end - deadline)
+                    k = int(math.floor((end - t0) / self.period_s))
+                k += 1
+                self.clock.sleep_until(t0 + k * self.period_s)
+        finally:
+            self._finish()
+            for sig, handler in old:
+                signal.signal(sig, handler)
+        return s
+
+    def _finish(self) -> None:
+        cmd = self.core.shutdown()
+        now = self.clock.now()
+        for _ in range(3):
+            self._send(cmd, now)
+        if cmd.kind != "none":
+            self._event(now, f"exit ({self.stop_reason or 'stopped'}): sent {cmd.kind}")
+        s = self.summary
+        s.feed = self.feed.counters()
+        s.link_errors.update(dict(self.link.errors))
+        s.nav_rejected = dict(self.nav.rejected)
+        s.commands = dict(self.link.sent)
+        if self.recorder is not None:
+            self.recorder.log(time.time_ns(), "info", f"companion stopped: {self.stop_reason}")
+            self.recorder.close()
+        self.feed.close()
+        self.link.close()
+
+    def _event(self, t_s: float, text: str, level: str = "info") -> None:
+        self.summary.events.append((t_s, text))
+        self.say(f"[{t_s:8.2f} s] {text}")
+        if self.recorder is not None:
+            self.recorder.log(time.time_ns(), level, text)
+
+    def _read_link(self, now: float) -> None:
+        for msg in self.link.poll():
+            try:
+                self._handle(msg, now)
+            except Exception as exc:  # noqa: BLE001 -- a malformed message is counted, not raised
+                key = f"handle_{msg.get_type()}_{type(exc).__name__}"
+                self.link.errors[key] += 1
+
+    def _handle(self, msg: Any, now: float) -> None:
+        mtype = msg.get_type()
+        if mtype == "HEARTBEAT":
+            if self.link.from_autopilot(msg):
+                self._hb_at = now
+                self._mode = int(msg.custom_mode)
+                self._armed = bool(msg.base_mode & 128)
+            return
+        if not self.link.from_autopilot(msg):
+            return
+        if mtype == "GLOBAL_POSITION_INT":
+            self.nav.on_global_position(msg, now)
+        elif mtype == "ATTITUDE":
+            self.nav.on_attitude(msg, now)
+        elif mtype == "LOCAL_POSITION_NED":
+            self.nav.on_local_position(msg, now)
+        elif mtype == "EKF_STATUS_REPORT":
+            self._ekf_flags = int(msg.flags)
+            self._ekf_at = now
+        elif mtype == "STATUSTEXT":
+            self._event(now, f"autopilot: {msg.text}", "warning" if msg.severity <= 4 else "info")
+        elif mtype == "COMMAND_ACK" and msg.result != 0:
+            self._event(now, f"autopilot refused command {msg.command} (result {msg.result})", "warning")
+        elif mtype == "PARAM_VALUE":
+            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+            self.params[name.rstrip("\x00")] = float(msg.param_value)
+
+    def _target(self, obs: TargetObservation | None, now: float, fix: Any) -> tuple[float | None, float | None]:
+        """The observation as a global bearing and range from the current position. A bearing/range
+        is placed with the pose at the time it was measured (latency compensation)."""
+        if obs is not None:
+            if obs.is_polar:
+                pose = self.nav.pose_at(now - obs.age_s)
+                if pose is None:
+                    self.feed.reject("no_pose")
+                else:
+                    x, y, psi = pose
+                    b = bow_bearing_to_global(math.radians(obs.bearing_cw_deg), psi)
+                    self._target_xy = polar_to_local(x, y, b, obs.range_m)  # type: ignore[arg-type]
+            elif self.nav.datum is None:
+                self.feed.reject("no_datum")
+            else:
+                self._target_xy = self.nav.datum.to_local(obs.lat_deg, obs.lon_deg)  # type: ignore[arg-type]
+            if fix is not None and self._target_xy is not None and obs is not None:
+                b, r = local_to_polar(fix.state.x_m, fix.state.y_m, *self._target_xy)
+                return b, r
+        return None, None
+
+    def _cycle(self, now: float) -> None:
+        self._read_link(now)
+        self.feed.poll(time.time())
+        if now - self._last_heartbeat_sent >= 1.0:
+            self.link.heartbeat()
+            self._last_heartbeat_sent = now
+        if self.link.target_system is not None and now - self._last_streams_request >= STREAM_REQUEST_INTERVAL_S:
+            fix_age = None
+            f = self.nav.fix(now)
+            if f is not None:
+                fix_age = now - f.measured_s
+            if fix_age is None or fix_age > self.settings.nav_timeout_s or self._ekf_flags is None:
+                self.link.request_streams(max(2.0 * self.rate_hz, 10.0))
+            self._last_streams_request = now
+            if self.settings.output == "thrust" and self.boat.autopilot.check_parameters and not self.params:
+                for name in self.boat.autopilot.expected_parameters():
+                    self.link.request_parameter(name)
+        fix = self.nav.fix(now)
+        obs = self.feed.take()
+        bearing, rng = self._target(obs, now, fix)
+        ekf_ok = (self._ekf_flags is not None and now - self._ekf_at <= 5.0
+                  and bool(self._ekf_flags & EKF_POS_HORIZ_ABS) and not self._ekf_flags & EKF_CONST_POS_MODE)
+        inputs = CycleInputs(
+            t_s=now, heartbeat_age_s=None if self._hb_at is None else now - self._hb_at,
+            mode=self._mode, armed=self._armed, ekf_ok=ekf_ok,
+            nav=None if fix is None else fix.state, nav_age_s=None if fix is None else now - fix.measured_s,
+            target_bearing_rad=bearing, target_range_m=rng)
+        out = self.core.step(inputs)
+        self._check_parameters(now)
+        for request in out.requests:
+            if request.startswith("set_mode:"):
+                self.link.set_mode(int(request.split(":")[1]))
+            elif request == "arm":
+                self.link.arm()
+        self._send(out.command, now)
+        if out.state != self.summary.state or out.reason != self.summary.reason:
+            if out.reason != self.summary.reason:
+                self._event(now, f"{out.state}: {out.reason or 'controlling'}"
+                            f" (mode {mode_name(self._mode)}, {'armed' if self._armed else 'disarmed'})")
+            self.summary.state, self.summary.reason = out.state, out.reason
+        for e in out.events:
+            self._event(now, e)
+        self._record(now, inputs, out, obs, fix)
+        if self.on_cycle is not None:
+            self.on_cycle(inputs, out)
+
+    def _check_parameters(self, now: float) -> None:
+        if self.settings.output != "thrust" or not self.boat.autopilot.check_parameters or not self.params:
+            return
+        expected = self.boat.autopilot.expected_parameters()
+        for name, value in expected.items():
+            got = self.params.get(name)
+            if got is not None and abs(got - value) > 1e-3 and name not in self.summary.parameter_mismatches:
+                self.summary.parameter_mismatches[name] = (got, value)
+                self._event(now, f"autopilot parameter {name} = {got:g}, the thrust mapping assumes {value:g}",
+                            "warning")
+
+    def _send(self, cmd: Any, now: float) -> None:
+        ms = int(max(now, 0.0) * 1000) & 0xFFFFFFFF
+        ap: AutopilotConfig = self.boat.autopilot
+        if cmd.kind == "guided":
+            self.link.guided(ms, cmd.yaw_cw_rad, cmd.speed_mps)
+        elif cmd.kind == "guided_stop":
+            self.link.guided_stop(ms)
+        elif cmd.kind == "rc":
+            self.link.rc_override({ap.steering_channel: cmd.steering_pwm_us, ap.throttle_channel: cmd.throttle_pwm_us})
+        elif cmd.kind == "rc_release":
+            self.link.rc_override({ap.steering_channel: 0, ap.throttle_channel: 0})
+
+    def _record(self, now: float, inputs: CycleInputs, out: CycleOutputs, obs: TargetObservation | None,
+                fix: Any) -> None:
+        if self.recorder is None:
+            return
+        t_ns = time.time_ns()
+        io = {"observation": None if obs is None else obs.to_dict(),
+              "target_xy_m": None if self._target_xy is None else list(self._target_xy),
+              "feed": self.feed.counters(), "missed_deadlines": self.summary.missed_deadlines,
+              "velocity_source": None if fix is None else fix.velocity_source,
+              "datum": None if self.nav.datum is None else [self.nav.datum.lat_deg, self.nav.datum.lon_deg]}
+        self.recorder.cycle(t_ns, inputs.to_dict(), out.to_dict(), io)
+        if fix is not None:
+            self.recorder.location("/boat/fix", t_ns, fix.lat_deg, fix.lon_deg, "boat")
+            self.recorder.pose(t_ns, fix.state.x_m, fix.state.y_m, fix.state.psi_rad)
+        if obs is not None and self._target_xy is not None and self.nav.datum is not None:
+            lat, lon = self.nav.datum.to_geodetic(*self._target_xy)
+            self.recorder.location("/target/fix", t_ns, lat, lon, "target")
