@@ -42,14 +42,18 @@ class TimeSync:
             self._samples.clear()
             self.resets += 1
         self._last_stamp = stamp_s
-        self._samples.append((arrival_s, arrival_s - stamp_s))
-        while self._samples and self._samples[0][0] < arrival_s - self.window_s:
+        d = arrival_s - stamp_s
+        # monotonic deque: offsets increasing from the front, so the front is the window's minimum
+        while self._samples and self._samples[-1][1] >= d:
+            self._samples.pop()
+        self._samples.append((arrival_s, d))
+        while self._samples[0][0] < arrival_s - self.window_s:
             self._samples.popleft()
         return stamp_s + self.offset_s
 
     @property
     def offset_s(self) -> float:
-        return min(d for _a, d in self._samples) if self._samples else 0.0
+        return self._samples[0][1] if self._samples else 0.0
 
     def to_companion(self, stamp_s: float) -> float:
         return stamp_s + self.offset_s
@@ -74,6 +78,7 @@ class NavigationAssembler:
         self.sync = TimeSync()
         self.rejected: Counter[str] = Counter()
         self._pos: tuple[float, float, float, float, float] | None = None   # t, lat, lon, vn, ve
+        self._xy: tuple[float, float] = (0.0, 0.0)
         self._vel: tuple[float, float, float] | None = None                 # t, vn, ve
         self._att: tuple[float, float, float] | None = None                 # t, psi, r
         self.history: deque[tuple[float, float, float, float]] = deque(maxlen=200)  # t, x, y, psi
@@ -108,6 +113,7 @@ class NavigationAssembler:
         if self.datum is None:
             self.datum = Datum(lat_deg, lon_deg)
         self._pos = (t, lat_deg, lon_deg, vn, ve)
+        self._xy = self.datum.to_local(lat_deg, lon_deg)
 
     def on_local_position(self, msg: Any, arrival_s: float) -> None:
         vn, ve = getattr(msg, "vx", None), getattr(msg, "vy", None)
@@ -145,7 +151,7 @@ class NavigationAssembler:
             tv, vn, ve = self._vel
             t_parts.append(tv)
             source = "local_position_ned"
-        x, y = self.datum.to_local(lat, lon)
+        x, y = self._xy
         u, v = ned_velocity_to_body(vn, ve, psi)
         state = VesselState(x, y, psi, u, v, r)
         measured = min(t_parts)

@@ -68,7 +68,10 @@ def _clean(obj: Any) -> Any:
 
 
 def dumps(obj: Any) -> bytes:
-    return json.dumps(_clean(obj), allow_nan=False, separators=(",", ":")).encode()
+    try:
+        return json.dumps(obj, allow_nan=False, separators=(",", ":")).encode()
+    except ValueError:
+        return json.dumps(_clean(obj), allow_nan=False, separators=(",", ":")).encode()
 
 
 def _stamp(t_ns: int) -> dict[str, int]:

@@ -131,6 +131,7 @@ class Companion:
         self.params: dict[str, float] = {}
         self.summary = RunSummary()
         self._target_xy: tuple[float, float] | None = None
+        self._last_target_fix = -math.inf
 
     # --- control --------------------------------------------------------------------------------
 
@@ -163,7 +164,20 @@ class Companion:
 
     # --- the loop -------------------------------------------------------------------------------
 
+    def warm_up(self) -> None:
+        """Build a controller and run it once on a made-up state, so that nothing is compiled inside
+        the timed loop (Numba compiles on first use)."""
+        from usv_salvage.types import VesselState
+
+        ctrl = self.core.factory()
+        for k, (b, r) in enumerate(((0.3, 100.0), (0.3, 99.0), (0.3, 20.0))):
+            try:
+                ctrl.update(0.1 * k, VesselState(), b, r, bearing_frame="global")
+            except Exception:  # noqa: BLE001 -- only compilation matters here
+                pass
+
     def run(self, duration_s: float | None = None) -> RunSummary:
+        self.warm_up()
         old = self._install_signals()
         if self.log_path is not None:
             self.recorder = FlightRecorder(self.log_path, self.meta())
@@ -290,7 +304,7 @@ class Companion:
             if f is not None:
                 fix_age = now - f.measured_s
             if fix_age is None or fix_age > self.settings.nav_timeout_s or self._ekf_flags is None:
-                self.link.request_streams(max(2.0 * self.rate_hz, 10.0))
+                self.link.request_streams(max(self.rate_hz, 5.0))
             self._last_streams_request = now
             if self.settings.output == "thrust" and self.boat.autopilot.check_parameters and not self.params:
                 for name in self.boat.autopilot.expected_parameters():
@@ -361,6 +375,8 @@ class Companion:
         if fix is not None:
             self.recorder.location("/boat/fix", t_ns, fix.lat_deg, fix.lon_deg, "boat")
             self.recorder.pose(t_ns, fix.state.x_m, fix.state.y_m, fix.state.psi_rad)
-        if obs is not None and self._target_xy is not None and self.nav.datum is not None:
+        if (obs is not None and self._target_xy is not None and self.nav.datum is not None
+                and now - self._last_target_fix >= 1.0):
+            self._last_target_fix = now
             lat, lon = self.nav.datum.to_geodetic(*self._target_xy)
             self.recorder.location("/target/fix", t_ns, lat, lon, "target")
