@@ -119,7 +119,7 @@ class AutopilotConfig:
                                  f"between servo_min_us ({self.servo_min_us}) and servo_max_us "
                                  f"({self.servo_max_us})", WHERE)
         lo, hi = self.rc_trim_us - self.rc_dead_zone_us, self.rc_trim_us + self.rc_dead_zone_us
-        if not self.rc_min_us < lo < self.rc_trim_us <= hi < self.rc_max_us:
+        if not self.rc_min_us < lo <= self.rc_trim_us <= hi < self.rc_max_us:
             raise ParameterError("rc_dead_zone_us", self.rc_dead_zone_us,
                                  f"a dead zone around rc_trim_us ({self.rc_trim_us}) inside "
                                  f"[rc_min_us, rc_max_us] = [{self.rc_min_us}, {self.rc_max_us}]", WHERE)
