@@ -53,11 +53,19 @@ class EmulatorLog:
 
 
 class RoverEmulator(threading.Thread):
-    def __init__(self, vessel: VesselParams, initial: VesselState | None = None,
-                 environment: Environment | None = None, datum: Datum | None = None,
-                 time_scale: float = 10.0, autopilot: AutopilotConfig | None = None,
-                 gains: ControllerGains | None = None, speed_max_mps: float = 5.0,
-                 ekf_ready_s: float = 2.0, slew_pct_per_s: float = 100.0) -> None:
+    def __init__(
+        self,
+        vessel: VesselParams,
+        initial: VesselState | None = None,
+        environment: Environment | None = None,
+        datum: Datum | None = None,
+        time_scale: float = 10.0,
+        autopilot: AutopilotConfig | None = None,
+        gains: ControllerGains | None = None,
+        speed_max_mps: float = 5.0,
+        ekf_ready_s: float = 2.0,
+        slew_pct_per_s: float = 100.0,
+    ) -> None:
         super().__init__(daemon=True)
         self.vessel = vessel
         self.plant = VesselPlant(vessel)
@@ -78,7 +86,7 @@ class RoverEmulator(threading.Thread):
         self.port = self.conn.port.getsockname()[1]
         self.intervals: dict[int, float] = {}
         self._next_send: dict[int, float] = {}
-        self._guided: tuple[float, str, float, float] | None = None   # t, kind, speed, yaw|rate
+        self._guided: tuple[float, str, float, float] | None = None  # t, kind, speed, yaw|rate
         self._guided_hold_psi = 0.0
         self._rc: dict[int, tuple[float, int]] = {}
         self._thr_prev = 0.0
@@ -93,7 +101,7 @@ class RoverEmulator(threading.Thread):
         self.history: list[EmulatorLog] = []
         self.rc_received = 0
         self.guided_received = 0
-        self.rc_after: list[float] = []   # times of RC overrides received (for "never fights")
+        self.rc_after: list[float] = []  # times of RC overrides received (for "never fights")
         self.params = {k: float(v) for k, v in self.cfg.expected_parameters().items()}
 
     # --- clock and hooks -----------------------------------------------------------------------
@@ -143,8 +151,9 @@ class RoverEmulator(threading.Thread):
         if self.now() < self.silent_hb_until:
             return
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-        self.conn.mav.heartbeat_send(MAV.MAV_TYPE_SURFACE_BOAT, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
-                                     self.mode, MAV.MAV_STATE_ACTIVE)
+        self.conn.mav.heartbeat_send(
+            MAV.MAV_TYPE_SURFACE_BOAT, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode, MAV.MAV_STATE_ACTIVE
+        )
 
     def _ekf_ready(self) -> bool:
         return self.t >= self.ekf_ready_s
@@ -176,8 +185,9 @@ class RoverEmulator(threading.Thread):
             elif kind == "PARAM_REQUEST_READ":
                 name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
                 if name in self.params:
-                    self.conn.mav.param_value_send(name.encode(), self.params[name], MAV.MAV_PARAM_TYPE_REAL32,
-                                                   len(self.params), 0)
+                    self.conn.mav.param_value_send(
+                        name.encode(), self.params[name], MAV.MAV_PARAM_TYPE_REAL32, len(self.params), 0
+                    )
 
     def _ack(self, command: int, result: int) -> None:
         self.conn.mav.command_ack_send(command, result)
@@ -249,8 +259,17 @@ class RoverEmulator(threading.Thread):
             elif msg_id == MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
                 lat, lon = self.datum.to_geodetic(st.x_m, st.y_m)
                 hdg = int(math.degrees(psi_to_compass(st.psi_rad)) * 100) % 36000
-                self.conn.mav.global_position_int_send(ms, int(round(lat * 1e7)), int(round(lon * 1e7)), 0, 0,
-                                                       int(round(vn * 100)), int(round(ve * 100)), 0, hdg)
+                self.conn.mav.global_position_int_send(
+                    ms,
+                    int(round(lat * 1e7)),
+                    int(round(lon * 1e7)),
+                    0,
+                    0,
+                    int(round(vn * 100)),
+                    int(round(ve * 100)),
+                    0,
+                    hdg,
+                )
             elif msg_id == MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
                 self.conn.mav.local_position_ned_send(ms, st.y_m, st.x_m, 0.0, vn, ve, 0.0)
 
@@ -276,14 +295,21 @@ class RoverEmulator(threading.Thread):
                 self._thr_prev = limited
                 m_l, m_r = skid_steer_mix(steering, limited)
                 n_max = self.vessel.n_max_rps
-                cmd = (self.cfg.n_for_servo_pwm(self.cfg.servo_pwm_for_motor(m_l, self.cfg.left_reversed), n_max),
-                       self.cfg.n_for_servo_pwm(self.cfg.servo_pwm_for_motor(m_r, self.cfg.right_reversed), n_max))
+                cmd = (
+                    self.cfg.n_for_servo_pwm(
+                        self.cfg.servo_pwm_for_motor(m_l, self.cfg.left_reversed), n_max
+                    ),
+                    self.cfg.n_for_servo_pwm(
+                        self.cfg.servo_pwm_for_motor(m_r, self.cfg.right_reversed), n_max
+                    ),
+                )
             self.n[0] = actuate_propeller(cmd[0], self.n[0], self.p, dt)
             self.n[1] = actuate_propeller(cmd[1], self.n[1], self.p, dt)
             self.x = self.plant.advance(self.x, self.n[0], self.n[1], dt, self.env, self.p)
             self.t = t + dt
-            self.history.append(EmulatorLog(self.t, VesselState.from_array(self.x), self.n[0], self.n[1],
-                                            self.mode))
+            self.history.append(
+                EmulatorLog(self.t, VesselState.from_array(self.x), self.n[0], self.n[1], self.mode)
+            )
 
     def _rc_value(self, ch: int, t: float) -> int:
         v = self._rc.get(ch)
@@ -302,8 +328,9 @@ def _child(conn, feed_port, target, sender_period_s, form, kw) -> None:
         s = emu.state()
         return s.x_m, s.y_m, s.psi_rad
 
-    sender = PerceptionSender(feed_port, pose, lambda: target.position(emu.t), sender_period_s, form=form,
-                              datum=emu.datum)
+    sender = PerceptionSender(
+        feed_port, pose, lambda: target.position(emu.t), sender_period_s, form=form, datum=emu.datum
+    )
     emu.start()
     sender.start()
     while True:
@@ -311,10 +338,20 @@ def _child(conn, feed_port, target, sender_period_s, form, kw) -> None:
         if name == "stop":
             sender.stop()
             emu.stop()
-            track = [(h.t_s, h.state.x_m, h.state.y_m, h.state.psi_rad, h.n_left_rps, h.n_right_rps, h.mode)
-                     for h in emu.history[::2]]
-            conn.send({"track": track, "rc_received": emu.rc_received, "guided_received": emu.guided_received,
-                       "rc_after": emu.rc_after, "sent": sender.sent, "mode": emu.mode})
+            track = [
+                (h.t_s, h.state.x_m, h.state.y_m, h.state.psi_rad, h.n_left_rps, h.n_right_rps, h.mode)
+                for h in emu.history[::2]
+            ]
+            conn.send(
+                {
+                    "track": track,
+                    "rc_received": emu.rc_received,
+                    "guided_received": emu.guided_received,
+                    "rc_after": emu.rc_after,
+                    "sent": sender.sent,
+                    "mode": emu.mode,
+                }
+            )
             return
         if name == "t":
             conn.send(emu.t)
@@ -341,8 +378,9 @@ class EmulatorProcess:
 
         ctx = mp.get_context("fork")
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_child, args=(child, feed_port, target, sender_period_s, form, kw),
-                                daemon=True)
+        self.proc = ctx.Process(
+            target=_child, args=(child, feed_port, target, sender_period_s, form, kw), daemon=True
+        )
         self.proc.start()
         self.port = self.conn.recv()
         self.result = None

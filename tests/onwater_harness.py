@@ -20,11 +20,17 @@ class PerceptionSender(threading.Thread):
     def __init__(self, port: int, pose, target_xy, period_s: float, form: str = "polar", datum=None) -> None:
         super().__init__(daemon=True)
         self.addr = ("127.0.0.1", port)
-        self.pose, self.target_xy, self.period_s, self.form, self.datum = pose, target_xy, period_s, form, datum
+        self.pose, self.target_xy, self.period_s, self.form, self.datum = (
+            pose,
+            target_xy,
+            period_s,
+            form,
+            datum,
+        )
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._halt = threading.Event()
         self.sent = 0
-        self.extra: list[bytes] = []   # raw datagrams to inject (malformed-data tests)
+        self.extra: list[bytes] = []  # raw datagrams to inject (malformed-data tests)
 
     def run(self) -> None:
         while not self._halt.is_set():
@@ -34,8 +40,11 @@ class PerceptionSender(threading.Thread):
                 xt, yt = self.target_xy()
                 if self.form == "polar":
                     b, r = local_to_polar(x, y, xt, yt)
-                    obj = {"time_s": time.time(), "bearing_deg": math.degrees(global_to_bow_bearing(b, psi)),
-                           "range_m": r}
+                    obj = {
+                        "time_s": time.time(),
+                        "bearing_deg": math.degrees(global_to_bow_bearing(b, psi)),
+                        "range_m": r,
+                    }
                 else:
                     lat, lon = self.datum.to_geodetic(xt, yt)
                     obj = {"time_s": time.time(), "lat_deg": lat, "lon_deg": lon}

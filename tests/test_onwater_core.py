@@ -17,8 +17,12 @@ NAV = VesselState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def core(output="guided", arm=True):
-    return CompanionCore(CompanionSettings(output=output, arm=arm), controller_factory_for(BOAT),
-                         BOAT.vessel.n_max_rps, BOAT.autopilot)
+    return CompanionCore(
+        CompanionSettings(output=output, arm=arm),
+        controller_factory_for(BOAT),
+        BOAT.vessel.n_max_rps,
+        BOAT.autopilot,
+    )
 
 
 def inp(t, mode, armed=True, hb=0.1, nav=NAV, nav_age=0.05, target=(0.3, 30.0), ekf=True):
@@ -92,7 +96,7 @@ def test_operator_mode_change_releases_for_good(output, mode):
     out = c.step(inp(t + 0.1, HOLD))
     assert out.state == "released" and "HOLD" in out.reason
     kinds = [out.command.kind]
-    for k in range(2, 20):   # mode handed back: still released, never requests the mode
+    for k in range(2, 20):  # mode handed back: still released, never requests the mode
         out = c.step(inp(t + 0.1 * k, mode))
         assert out.state == "released" and out.requests == [] and out.control is None
         kinds.append(out.command.kind)
@@ -107,7 +111,7 @@ def test_disarm_releases_and_a_mode_change_while_engaging_is_the_operators():
     t = engage(c, MANUAL)
     assert c.step(inp(t + 0.1, MANUAL, armed=False)).state == "released"
     c = core("guided", arm=False)
-    c.step(inp(0.0, GUIDED, armed=False))           # mode seen set, waiting for the operator to arm
+    c.step(inp(0.0, GUIDED, armed=False))  # mode seen set, waiting for the operator to arm
     out = c.step(inp(0.1, HOLD, armed=False))
     assert out.state == "released" and out.requests == []
 

@@ -11,9 +11,9 @@ import threading
 import time
 
 import pytest
-from onwater_emulator import GUIDED, HOLD, MANUAL, EmulatorProcess
-from onwater_harness import capture_figures
 
+from onwater_emulator import HOLD, MANUAL, EmulatorProcess
+from onwater_harness import capture_figures
 from usv_salvage.onwater import Companion, CompanionSettings, UdpTargetFeed, load_companion_boat, replay_log
 from usv_salvage.sim import Environment, TargetMotion
 from usv_salvage.types import VesselState
@@ -27,16 +27,37 @@ TARGET = TargetMotion(30.0, 12.0, CURRENT.current_x_mps, CURRENT.current_y_mps)
 class Mission:
     """Emulator + perception sender (child process) and the companion (a thread here)."""
 
-    def __init__(self, output: str, tmp_path, arm: bool = True, form: str = "polar", log: bool = True,
-                 settings: CompanionSettings | None = None):
+    def __init__(
+        self,
+        output: str,
+        tmp_path,
+        arm: bool = True,
+        form: str = "polar",
+        log: bool = True,
+        settings: CompanionSettings | None = None,
+    ):
         self.feed = UdpTargetFeed("udp:127.0.0.1:0")
         self.log = tmp_path / f"{output}.mcap" if log else None
         self.cycles = []
-        self.emu = EmulatorProcess(self.feed.port, TARGET, 0.1 / SCALE, form=form, vessel=BOAT.vessel,
-                                   initial=VesselState(), environment=CURRENT, time_scale=SCALE)
-        self.comp = Companion(f"udpout:127.0.0.1:{self.emu.port}", BOAT, self.feed,
-                              settings or CompanionSettings(output=output, arm=arm), log_path=self.log,
-                              time_scale=SCALE, on_cycle=lambda i, o: self.cycles.append((i, o)))
+        self.emu = EmulatorProcess(
+            self.feed.port,
+            TARGET,
+            0.1 / SCALE,
+            form=form,
+            vessel=BOAT.vessel,
+            initial=VesselState(),
+            environment=CURRENT,
+            time_scale=SCALE,
+        )
+        self.comp = Companion(
+            f"udpout:127.0.0.1:{self.emu.port}",
+            BOAT,
+            self.feed,
+            settings or CompanionSettings(output=output, arm=arm),
+            log_path=self.log,
+            time_scale=SCALE,
+            on_cycle=lambda i, o: self.cycles.append((i, o)),
+        )
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.summary = None
         self.comp.warm_up()
@@ -78,9 +99,11 @@ def test_capture_of_a_drifting_target_through_mavlink(output, tmp_path):
     m = Mission(output, tmp_path)
     summary = m.run(150.0)
     fig = capture_figures(m.track(), BOAT.salvage.workspace_radius_m)
-    print(f"\n{output}: first capture {fig.first_capture_s} s, final distance {fig.final_distance_m:.2f} m, "
-          f"{summary.cycles} periods, {summary.missed_deadlines} missed deadlines, "
-          f"max work {summary.max_work_s * 1000:.1f} ms")
+    print(
+        f"\n{output}: first capture {fig.first_capture_s} s, final distance {fig.final_distance_m:.2f} m, "
+        f"{summary.cycles} periods, {summary.missed_deadlines} missed deadlines, "
+        f"max work {summary.max_work_s * 1000:.1f} ms"
+    )
     assert fig.first_capture_s is not None and fig.captured_at_end
     assert fig.final_distance_m < BOAT.salvage.workspace_radius_m
     states = {o.state for _i, o in m.cycles}
@@ -108,12 +131,16 @@ def test_failsafes_and_operator_takeover_on_the_emulator(tmp_path):
     m.emu.call("silence", 3.0, 0.0)
     assert m.wait_until(lambda: any("heartbeat" in r for r in _reasons(m)), 10.0)
     assert m.wait_until(lambda: _reasons(m)[-1] in ("",) or "lost" not in _reasons(m)[-1], 20.0)
-    m.emu.call("delay_nav", 1.0, 3.0)      # messages keep arriving, measured 1 s ago
+    m.emu.call("delay_nav", 1.0, 3.0)  # messages keep arriving, measured 1 s ago
     assert m.wait_until(lambda: any("navigation stale" in r for r in _reasons(m)), 10.0)
-    stops = [o.command.kind for _i, o in m.cycles if o.state == "active"
-             and ("navigation stale" in o.reason or "no autopilot heartbeat for" in o.reason)]
+    stops = [
+        o.command.kind
+        for _i, o in m.cycles
+        if o.state == "active"
+        and ("navigation stale" in o.reason or "no autopilot heartbeat for" in o.reason)
+    ]
     assert stops and set(stops) == {"guided_stop"}
-    assert m.wait_until(lambda: m.cycles[-1][1].control is not None, 20.0)   # recovered
+    assert m.wait_until(lambda: m.cycles[-1][1].control is not None, 20.0)  # recovered
     m.emu.call("operator_set_mode", HOLD)
     assert m.wait_until(lambda: m.cycles[-1][1].state == "released", 5.0)
     n_before = len(m.cycles)
@@ -122,7 +149,7 @@ def test_failsafes_and_operator_takeover_on_the_emulator(tmp_path):
     m.wait()
     after = [o for _i, o in m.cycles[n_before:]]
     assert after and all(o.state == "released" and o.command.kind == "none" and not o.requests for o in after)
-    assert m.result["mode"] == HOLD     # the companion never took the mode back
+    assert m.result["mode"] == HOLD  # the companion never took the mode back
     events = [e for _t, e in m.summary.events]
     assert any(e.startswith("failsafe: no autopilot heartbeat") for e in events)
     assert any(e.startswith("failsafe: navigation stale") for e in events)
@@ -155,11 +182,24 @@ def test_malformed_mavlink_and_udp_do_not_break_the_period(tmp_path):
     bad_crc = bytearray(good)
     bad_crc[-1] ^= 0xFF
     absurd = enc.global_position_int_encode(1, 2_000_000_000, 0, 0, 0, 0, 0, 0, 0).pack(enc)
-    raw = [b"\xfd\x09garbage\x00\xff" * 20, bytes(bad_crc), good, absurd, bytes(range(256)) * 4,
-           enc.heartbeat_encode(6, 8, 0, 0, 0).pack(enc)]
-    datagrams = [b"\x00\xff", b"{]", b"[]", b"{}", b'{"time_s": 1e308, "range_m": 1, "bearing_deg": 1}',
-                 b'{"time_s": "x"}', b"9" * 6000, json_bytes({"time_s": time.time(), "bearing_deg": 1e9,
-                                                               "range_m": 5})]
+    raw = [
+        b"\xfd\x09garbage\x00\xff" * 20,
+        bytes(bad_crc),
+        good,
+        absurd,
+        bytes(range(256)) * 4,
+        enc.heartbeat_encode(6, 8, 0, 0, 0).pack(enc),
+    ]
+    datagrams = [
+        b"\x00\xff",
+        b"{]",
+        b"[]",
+        b"{}",
+        b'{"time_s": 1e308, "range_m": 1, "bearing_deg": 1}',
+        b'{"time_s": "x"}',
+        b"9" * 6000,
+        json_bytes({"time_s": time.time(), "bearing_deg": 1e9, "range_m": 5}),
+    ]
     n0 = len(m.cycles)
     for _ in range(20):
         m.emu.call("raw_mavlink", raw)
@@ -173,7 +213,10 @@ def test_malformed_mavlink_and_udp_do_not_break_the_period(tmp_path):
     assert ran >= 0.8 * (20 * 0.5 / SCALE) * SCALE / 0.1 * 0.9
     assert s.missed_deadlines <= 0.1 * s.cycles, (s.missed_deadlines, s.cycles)
     assert s.link_errors.get("bad_data", 0) > 0
-    assert s.nav_rejected.get("attitude_not_finite", 0) > 0 and s.nav_rejected.get("global_position_out_of_range", 0) > 0
+    assert (
+        s.nav_rejected.get("attitude_not_finite", 0) > 0
+        and s.nav_rejected.get("global_position_out_of_range", 0) > 0
+    )
     assert sum(v for k, v in s.feed.items() if k.startswith("rejected_")) >= 20 * len(datagrams) * 0.9
     assert all(o.state == "active" for _i, o in m.cycles[n0:n1])
 
@@ -190,14 +233,43 @@ def test_cli_sigterm_releases_and_exits_cleanly(tmp_path):
     import signal
 
     feed_port = _free_udp_port()
-    emu = EmulatorProcess(feed_port, TARGET, 0.1 / SCALE, vessel=BOAT.vessel, initial=VesselState(),
-                          environment=CURRENT, time_scale=SCALE)
+    emu = EmulatorProcess(
+        feed_port,
+        TARGET,
+        0.1 / SCALE,
+        vessel=BOAT.vessel,
+        initial=VesselState(),
+        environment=CURRENT,
+        time_scale=SCALE,
+    )
     log = tmp_path / "cli.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect",
-                             f"udpout:127.0.0.1:{emu.port}", "--boat", "paper-sim", "--target",
-                             f"udp:127.0.0.1:{feed_port}", "--output", "thrust", "--arm", "--log", str(log),
-                             "--time-scale", str(SCALE), "--json", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "usv_salvage.cli",
+            "mavlink",
+            "--connect",
+            f"udpout:127.0.0.1:{emu.port}",
+            "--boat",
+            "paper-sim",
+            "--target",
+            f"udp:127.0.0.1:{feed_port}",
+            "--output",
+            "thrust",
+            "--arm",
+            "--log",
+            str(log),
+            "--time-scale",
+            str(SCALE),
+            "--json",
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ),
+    )
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and emu.call("mode") != (MANUAL, True):

@@ -20,9 +20,9 @@ angles = st.floats(-10.0, 10.0)
 def test_local_frame_is_east_north_about_the_datum():
     d = Datum(59.4370, 24.7536)
     assert d.to_local(59.4370, 24.7536) == pytest.approx((0.0, 0.0), abs=1e-9)
-    x, y = d.to_local(59.4370 + 100 / 111_000, 24.7536)     # ~100 m north
+    x, y = d.to_local(59.4370 + 100 / 111_000, 24.7536)  # ~100 m north
     assert abs(x) < 0.01 and y == pytest.approx(100.0, rel=0.01)
-    x, y = d.to_local(59.4370, 24.7536 + 0.001)            # east
+    x, y = d.to_local(59.4370, 24.7536 + 0.001)  # east
     assert x > 50 and abs(y) < 0.01
     lat, lon = d.to_geodetic(123.4, -56.7)
     assert d.to_local(lat, lon) == pytest.approx((123.4, -56.7), abs=1e-6)
@@ -46,10 +46,10 @@ def test_compass_and_psi_are_inverse(h):
 
 
 def test_compass_cardinal_points():
-    assert fr.compass_to_psi(0.0) == pytest.approx(math.pi / 2)          # north
-    assert fr.compass_to_psi(math.pi / 2) == pytest.approx(0.0)          # east
-    assert fr.psi_to_compass(math.pi) == pytest.approx(1.5 * math.pi)    # west = 270 deg
-    assert fr.ned_yaw_rate_to_r(0.1) == -0.1                             # clockwise = starboard
+    assert fr.compass_to_psi(0.0) == pytest.approx(math.pi / 2)  # north
+    assert fr.compass_to_psi(math.pi / 2) == pytest.approx(0.0)  # east
+    assert fr.psi_to_compass(math.pi) == pytest.approx(1.5 * math.pi)  # west = 270 deg
+    assert fr.ned_yaw_rate_to_r(0.1) == -0.1  # clockwise = starboard
 
 
 @settings(deadline=None)
@@ -79,8 +79,12 @@ def test_bow_bearing_example():
 
 # --- mixer ------------------------------------------------------------------------------------------
 
-CFGS = [AutopilotConfig(), AutopilotConfig(pilot_steer_type=3), AutopilotConfig(pilot_steer_type=1),
-        AutopilotConfig(rc_dead_zone_us=0, servo_min_us=1100, servo_max_us=1900)]
+CFGS = [
+    AutopilotConfig(),
+    AutopilotConfig(pilot_steer_type=3),
+    AutopilotConfig(pilot_steer_type=1),
+    AutopilotConfig(rc_dead_zone_us=0, servo_min_us=1100, servo_max_us=1900),
+]
 
 
 @pytest.mark.parametrize("cfg", CFGS, ids=["type0", "type3", "paddles", "dz0-servo1100"])
@@ -102,11 +106,13 @@ def test_mixer_examples_default_calibration():
     cfg = AutopilotConfig()
     rc = rc_override_for(0.0, 0.0, 15.0, cfg)
     assert (rc.steering_pwm_us, rc.throttle_pwm_us) == (1500, 1500)
-    rc = rc_override_for(7.5, 7.5, 15.0, cfg)          # half ahead both: servo 1750 us
+    rc = rc_override_for(7.5, 7.5, 15.0, cfg)  # half ahead both: servo 1750 us
     assert rc.steering_pwm_us == 1500 and rc.servo_left_us == pytest.approx(1750, abs=5)
-    rc = rc_override_for(-7.5, -15.0, 15.0, cfg)       # astern, left weaker: steering flipped (type 0)
-    assert rc.motor_left == pytest.approx(-0.5, abs=0.011) and rc.motor_right == pytest.approx(-1.0, abs=0.011)
-    assert rc.steering_pwm_us < 1500   # s = +0.25 sent as -0.25 because the throttle is negative
+    rc = rc_override_for(-7.5, -15.0, 15.0, cfg)  # astern, left weaker: steering flipped (type 0)
+    assert rc.motor_left == pytest.approx(-0.5, abs=0.011) and rc.motor_right == pytest.approx(
+        -1.0, abs=0.011
+    )
+    assert rc.steering_pwm_us < 1500  # s = +0.25 sent as -0.25 because the throttle is negative
     rc3 = rc_override_for(-7.5, -15.0, 15.0, AutopilotConfig(pilot_steer_type=3))
     assert rc3.steering_pwm_us > 1500
 
@@ -130,13 +136,19 @@ def test_table_calibration_and_validation():
 
 NOW = 1_752_000_000.0
 BAD = [
-    (b"\xff\xfe", "not_json"), (b"{not json", "not_json"), (b"[1, 2]", "not_object"), (b"x" * 5000, "too_large"),
+    (b"\xff\xfe", "not_json"),
+    (b"{not json", "not_json"),
+    (b"[1, 2]", "not_object"),
+    (b"x" * 5000, "too_large"),
     (json.dumps({"bearing_deg": 1, "range_m": 2}).encode(), "bad_time"),
     (json.dumps({"time_s": "now", "bearing_deg": 1, "range_m": 2}).encode(), "bad_time"),
     (b'{"time_s": NaN, "bearing_deg": 1, "range_m": 2}', "bad_time"),
     (json.dumps({"time_s": NOW, "bearing_deg": 1}).encode(), "incomplete"),
     (json.dumps({"time_s": NOW}).encode(), "incomplete"),
-    (json.dumps({"time_s": NOW, "bearing_deg": 1, "range_m": 2, "lat_deg": 1, "lon_deg": 2}).encode(), "ambiguous"),
+    (
+        json.dumps({"time_s": NOW, "bearing_deg": 1, "range_m": 2, "lat_deg": 1, "lon_deg": 2}).encode(),
+        "ambiguous",
+    ),
     (json.dumps({"time_s": NOW, "bearing_deg": 1, "range_m": 2, "speed": 3}).encode(), "ambiguous"),
     (json.dumps({"time_s": NOW, "bearing_deg": "1", "range_m": 2}).encode(), "bad_value"),
     (b'{"time_s": 1752000000.0, "bearing_deg": Infinity, "range_m": 2}', "bad_value"),
@@ -145,7 +157,8 @@ BAD = [
     (json.dumps({"time_s": NOW, "lat_deg": 91, "lon_deg": 2}).encode(), "out_of_range"),
     (json.dumps({"time_s": NOW - 5, "bearing_deg": 1, "range_m": 2}).encode(), "too_old"),
     (json.dumps({"time_s": NOW + 5, "bearing_deg": 1, "range_m": 2}).encode(), "from_future"),
-    (b"[" * 100000, "too_large"), (b"[" * 4000, "not_json"),
+    (b"[" * 100000, "too_large"),
+    (b"[" * 4000, "not_json"),
 ]
 
 
@@ -169,9 +182,17 @@ def test_feed_accepts_both_forms_keeps_the_newest_and_rejects_out_of_order():
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.one_of(st.binary(max_size=300), st.text(max_size=300),
-                 st.dictionaries(st.text(max_size=12), st.one_of(st.none(), st.floats(), st.text(max_size=5),
-                                                                   st.integers()), max_size=6)))
+@given(
+    st.one_of(
+        st.binary(max_size=300),
+        st.text(max_size=300),
+        st.dictionaries(
+            st.text(max_size=12),
+            st.one_of(st.none(), st.floats(), st.text(max_size=5), st.integers()),
+            max_size=6,
+        ),
+    )
+)
 def test_feed_never_raises(payload):
     feed = TargetFeed()
     feed.submit(payload, NOW)

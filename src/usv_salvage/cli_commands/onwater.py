@@ -25,48 +25,106 @@ Target feed: one JSON object per UDP datagram, time_s = the sender's Unix time:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("mavlink", help="run the salvage controller on an ArduPilot boat over MAVLink",
-                       description="MAVLink companion: reads the autopilot's navigation and a target "
-                       "feed, runs the salvage controller at a fixed period, commands the autopilot.",
-                       epilog=MAVLINK_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--connect", required=True, metavar="URL",
-                   help="MAVLink connection as pymavlink names it: tcp:HOST:PORT (SITL: tcp:127.0.0.1:5760), "
-                   "udpin:0.0.0.0:14550, udpout:HOST:PORT, or a serial device /dev/ttyACM0,115200")
-    p.add_argument("--boat", required=True, metavar="BOAT",
-                   help="boat preset (paper-sim, paper-experiment) or a directory with boat.toml written by "
-                   "`usv-salvage onboard` (its optional [autopilot] section gives the thrust calibration)")
-    p.add_argument("--target", required=True, metavar="URL",
-                   help="target feed to listen on: udp:HOST:PORT, e.g. udp:127.0.0.1:14600")
-    p.add_argument("--output", choices=("guided", "thrust"), default="guided",
-                   help="guided: heading + speed targets in GUIDED; thrust: RC overrides in MANUAL "
-                   "(default: guided)")
-    p.add_argument("--duration-s", type=float, default=None, metavar="S",
-                   help="stop after S seconds (default: run until SIGINT/SIGTERM)")
-    p.add_argument("--log", type=Path, default=None, metavar="FILE",
-                   help="flight log (MCAP) of every period's inputs and outputs, for `usv-salvage replay`")
-    p.add_argument("--arm", action="store_true",
-                   help="arm the vehicle once the mode is set (default: wait for the operator to arm)")
-    p.add_argument("--rate-hz", type=float, default=10.0, metavar="HZ",
-                   help="control rate; missed deadlines are counted and reported (default: 10)")
-    p.add_argument("--datum", default=None, metavar="LAT,LON",
-                   help="origin of the local east-north frame (default: the first position received)")
-    p.add_argument("--max-target-age-s", type=float, default=1.0, metavar="S",
-                   help="reject target observations older than this (default: 1.0)")
-    p.add_argument("--time-scale", type=float, default=1.0, metavar="N",
-                   help="simulators only: the autopilot's clock runs N times faster than real time "
-                   "(ArduPilot SITL --speedup N); every period and timeout is then in its seconds")
+    p = sub.add_parser(
+        "mavlink",
+        help="run the salvage controller on an ArduPilot boat over MAVLink",
+        description="MAVLink companion: reads the autopilot's navigation and a target "
+        "feed, runs the salvage controller at a fixed period, commands the autopilot.",
+        epilog=MAVLINK_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="MAVLink connection as pymavlink names it: tcp:HOST:PORT (SITL: tcp:127.0.0.1:5760), "
+        "udpin:0.0.0.0:14550, udpout:HOST:PORT, or a serial device /dev/ttyACM0,115200",
+    )
+    p.add_argument(
+        "--boat",
+        required=True,
+        metavar="BOAT",
+        help="boat preset (paper-sim, paper-experiment) or a directory with boat.toml written by "
+        "`usv-salvage onboard` (its optional [autopilot] section gives the thrust calibration)",
+    )
+    p.add_argument(
+        "--target",
+        required=True,
+        metavar="URL",
+        help="target feed to listen on: udp:HOST:PORT, e.g. udp:127.0.0.1:14600",
+    )
+    p.add_argument(
+        "--output",
+        choices=("guided", "thrust"),
+        default="guided",
+        help="guided: heading + speed targets in GUIDED; thrust: RC overrides in MANUAL (default: guided)",
+    )
+    p.add_argument(
+        "--duration-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: run until SIGINT/SIGTERM)",
+    )
+    p.add_argument(
+        "--log",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="flight log (MCAP) of every period's inputs and outputs, for `usv-salvage replay`",
+    )
+    p.add_argument(
+        "--arm",
+        action="store_true",
+        help="arm the vehicle once the mode is set (default: wait for the operator to arm)",
+    )
+    p.add_argument(
+        "--rate-hz",
+        type=float,
+        default=10.0,
+        metavar="HZ",
+        help="control rate; missed deadlines are counted and reported (default: 10)",
+    )
+    p.add_argument(
+        "--datum",
+        default=None,
+        metavar="LAT,LON",
+        help="origin of the local east-north frame (default: the first position received)",
+    )
+    p.add_argument(
+        "--max-target-age-s",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="reject target observations older than this (default: 1.0)",
+    )
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        metavar="N",
+        help="simulators only: the autopilot's clock runs N times faster than real time "
+        "(ArduPilot SITL --speedup N); every period and timeout is then in its seconds",
+    )
     p.add_argument("--json", action="store_true", help="print the run summary as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no state-change lines on stderr")
     p.set_defaults(func=cmd_mavlink)
 
-    p = sub.add_parser("replay", help="re-run the controller on a flight log and draw the mission figure",
-                       description="Replays a flight log written by `usv-salvage mavlink --log`: rebuilds "
-                       "the companion from the log, runs it on every recorded period's inputs, checks that "
-                       "it reproduces the recorded outputs (commands, phase, diagnostics) exactly, and draws "
-                       "the mission figure.")
+    p = sub.add_parser(
+        "replay",
+        help="re-run the controller on a flight log and draw the mission figure",
+        description="Replays a flight log written by `usv-salvage mavlink --log`: rebuilds "
+        "the companion from the log, runs it on every recorded period's inputs, checks that "
+        "it reproduces the recorded outputs (commands, phase, diagnostics) exactly, and draws "
+        "the mission figure.",
+    )
     p.add_argument("log", type=Path, help="the MCAP flight log")
-    p.add_argument("--out", type=Path, default=None,
-                   help="folder for figure.png and timeseries.csv (default: next to the log)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for figure.png and timeseries.csv (default: next to the log)",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_replay)
@@ -80,16 +138,26 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
     feed = UdpTargetFeed(args.target, max_age_s=args.max_target_age_s)
     settings = CompanionSettings(output=args.output, arm=args.arm)
     say = None if args.quiet else (lambda m: sys.stderr.write(m + "\n"))
-    comp = Companion(args.connect, boat, feed, settings, rate_hz=args.rate_hz, log_path=args.log,
-                     datum=Datum.parse(args.datum) if args.datum else None, time_scale=args.time_scale,
-                     say=say)
+    comp = Companion(
+        args.connect,
+        boat,
+        feed,
+        settings,
+        rate_hz=args.rate_hz,
+        log_path=args.log,
+        datum=Datum.parse(args.datum) if args.datum else None,
+        time_scale=args.time_scale,
+        say=say,
+    )
     summary = comp.run(args.duration_s)
     if args.json:
         print_json(summary.to_dict())
     else:
-        print(f"{summary.cycles} periods, {summary.missed_deadlines} missed deadlines "
-              f"(max lateness {summary.max_lateness_s * 1000:.1f} ms), final state {summary.state}: "
-              f"{summary.reason or 'controlling'}; stopped: {comp.stop_reason}")
+        print(
+            f"{summary.cycles} periods, {summary.missed_deadlines} missed deadlines "
+            f"(max lateness {summary.max_lateness_s * 1000:.1f} ms), final state {summary.state}: "
+            f"{summary.reason or 'controlling'}; stopped: {comp.stop_reason}"
+        )
         if summary.log:
             print(f"log: {summary.log}")
     return 0
@@ -115,8 +183,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print_json(d)
     else:
         verdict = "reproduced exactly" if report.identical else f"{report.mismatches} periods DIFFER"
-        print(f"{report.cycles} periods ({report.controller_cycles} with the controller, {report.commands} "
-              f"commands): {verdict}")
+        print(
+            f"{report.cycles} periods ({report.controller_cycles} with the controller, {report.commands} "
+            f"commands): {verdict}"
+        )
         if report.first_mismatch:
             print(f"first difference: {report.first_mismatch}")
         for key in ("first_capture_s", "final_distance_m", "figure"):

@@ -94,40 +94,56 @@ class AutopilotConfig:
                     raise ParameterError(f.name, value, f"a whole number in [{lo}, {hi}]", WHERE)
             elif "float" in f.metadata:
                 lo, hi = f.metadata["float"]
-                if isinstance(value, bool) or not isinstance(value, int | float) or not (
-                        math.isfinite(value) and lo <= value <= hi):
+                if (
+                    isinstance(value, bool)
+                    or not isinstance(value, int | float)
+                    or not (math.isfinite(value) and lo <= value <= hi)
+                ):
                     raise ParameterError(f.name, value, f"a number in [{lo}, {hi}]", WHERE)
                 object.__setattr__(self, f.name, float(value))
             elif "bool" in f.metadata and not isinstance(value, bool):
                 raise ParameterError(f.name, value, "true or false", WHERE)
         if (self.n_rps is None) != (self.pwm_us is None):
-            raise ParameterError("n_rps" if self.n_rps is None else "pwm_us", None,
-                                 "n_rps and pwm_us together (a calibration table), or neither", WHERE)
+            raise ParameterError(
+                "n_rps" if self.n_rps is None else "pwm_us",
+                None,
+                "n_rps and pwm_us together (a calibration table), or neither",
+                WHERE,
+            )
         if self.n_rps is not None:
             n = _number_tuple("n_rps", self.n_rps)
             pwm = _number_tuple("pwm_us", self.pwm_us)
             if len(n) != len(pwm) or len(n) < 2:
-                raise ParameterError("pwm_us", list(pwm), f"as many entries as n_rps ({len(n)}), at least 2",
-                                     WHERE)
+                raise ParameterError(
+                    "pwm_us", list(pwm), f"as many entries as n_rps ({len(n)}), at least 2", WHERE
+                )
             for name, seq in (("n_rps", n), ("pwm_us", pwm)):
                 if any(b <= a for a, b in zip(seq, seq[1:], strict=False)):
                     raise ParameterError(name, list(seq), "strictly increasing values", WHERE)
             object.__setattr__(self, "n_rps", n)
             object.__setattr__(self, "pwm_us", pwm)
         if not self.servo_min_us < self.servo_trim_us < self.servo_max_us:
-            raise ParameterError("servo_trim_us", self.servo_trim_us,
-                                 f"between servo_min_us ({self.servo_min_us}) and servo_max_us "
-                                 f"({self.servo_max_us})", WHERE)
+            raise ParameterError(
+                "servo_trim_us",
+                self.servo_trim_us,
+                f"between servo_min_us ({self.servo_min_us}) and servo_max_us ({self.servo_max_us})",
+                WHERE,
+            )
         lo, hi = self.rc_trim_us - self.rc_dead_zone_us, self.rc_trim_us + self.rc_dead_zone_us
         if not self.rc_min_us < lo <= self.rc_trim_us <= hi < self.rc_max_us:
-            raise ParameterError("rc_dead_zone_us", self.rc_dead_zone_us,
-                                 f"a dead zone around rc_trim_us ({self.rc_trim_us}) inside "
-                                 f"[rc_min_us, rc_max_us] = [{self.rc_min_us}, {self.rc_max_us}]", WHERE)
+            raise ParameterError(
+                "rc_dead_zone_us",
+                self.rc_dead_zone_us,
+                f"a dead zone around rc_trim_us ({self.rc_trim_us}) inside "
+                f"[rc_min_us, rc_max_us] = [{self.rc_min_us}, {self.rc_max_us}]",
+                WHERE,
+            )
         if self.left_servo == self.right_servo:
             raise ParameterError("right_servo", self.right_servo, "a servo other than left_servo", WHERE)
         if self.steering_channel == self.throttle_channel:
-            raise ParameterError("throttle_channel", self.throttle_channel,
-                                 "an RC channel other than steering_channel", WHERE)
+            raise ParameterError(
+                "throttle_channel", self.throttle_channel, "an RC channel other than steering_channel", WHERE
+            )
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None) -> AutopilotConfig:
@@ -240,8 +256,10 @@ class AutopilotConfig:
     def expected_parameters(self) -> dict[str, float]:
         """ArduPilot parameters the inversion assumes, with the values it assumes."""
         out: dict[str, float] = {}
-        for servo, function, rev in ((self.left_servo, SERVO_FUNCTION_THROTTLE_LEFT, self.left_reversed),
-                                     (self.right_servo, SERVO_FUNCTION_THROTTLE_RIGHT, self.right_reversed)):
+        for servo, function, rev in (
+            (self.left_servo, SERVO_FUNCTION_THROTTLE_LEFT, self.left_reversed),
+            (self.right_servo, SERVO_FUNCTION_THROTTLE_RIGHT, self.right_reversed),
+        ):
             out[f"SERVO{servo}_FUNCTION"] = function
             out[f"SERVO{servo}_MIN"] = self.servo_min_us
             out[f"SERVO{servo}_MAX"] = self.servo_max_us
@@ -277,8 +295,9 @@ class RcOverride:
     servo_right_us: float
 
 
-def rc_override_for(n_left_rps: float, n_right_rps: float, n_max_rps: float, cfg: AutopilotConfig
-                    ) -> RcOverride:
+def rc_override_for(
+    n_left_rps: float, n_right_rps: float, n_max_rps: float, cfg: AutopilotConfig
+) -> RcOverride:
     """Invert ArduPilot's MANUAL-mode pipeline: RC steering/throttle for these propeller commands."""
     m_l = cfg.motor_for_servo_pwm(cfg.servo_pwm_for(n_left_rps, n_max_rps), cfg.left_reversed)
     m_r = cfg.motor_for_servo_pwm(cfg.servo_pwm_for(n_right_rps, n_max_rps), cfg.right_reversed)
@@ -290,13 +309,18 @@ def rc_override_for(n_left_rps: float, n_right_rps: float, n_max_rps: float, cfg
         k_t = int(round(THROTTLE_HIGH * t))
         k_s = int(round(STEERING_HIGH * s))
         if cfg.pilot_steer_type in (0, 2) and k_t < 0:
-            k_s = -k_s   # ArduPilot reverses the steering again when the throttle is negative
+            k_s = -k_s  # ArduPilot reverses the steering again when the throttle is negative
         steer_pwm = cfg.pwm_for_control(k_s, STEERING_HIGH)
         thr_pwm = cfg.pwm_for_control(k_t, THROTTLE_HIGH)
     out_l, out_r = skid_steer_servo_outputs(steer_pwm, thr_pwm, cfg)
-    return RcOverride(steer_pwm, thr_pwm, out_l, out_r,
-                      cfg.servo_pwm_for_motor(out_l, cfg.left_reversed),
-                      cfg.servo_pwm_for_motor(out_r, cfg.right_reversed))
+    return RcOverride(
+        steer_pwm,
+        thr_pwm,
+        out_l,
+        out_r,
+        cfg.servo_pwm_for_motor(out_l, cfg.left_reversed),
+        cfg.servo_pwm_for_motor(out_r, cfg.right_reversed),
+    )
 
 
 def pilot_steering_throttle(steer_pwm: int, thr_pwm: int, cfg: AutopilotConfig) -> tuple[float, float]:

@@ -29,13 +29,21 @@ class CompanionBoat:
 
 def _preset(name: str) -> CompanionBoat:
     if name == "paper-sim":
-        return CompanionBoat(name, vessel_preset(name), TABLE1_GAINS,
-                             SalvageParams(workspace_radius_m=6.25, water_velocity_model="target_drift"))
+        return CompanionBoat(
+            name,
+            vessel_preset(name),
+            TABLE1_GAINS,
+            SalvageParams(workspace_radius_m=6.25, water_velocity_model="target_drift"),
+        )
     if name == "paper-experiment":
         from usv_salvage.scenarios import load_scenario
 
-        return CompanionBoat(name, vessel_preset(name), load_scenario("experiment").gains,
-                             SalvageParams(workspace_radius_m=2.13, water_velocity_model="target_drift"))
+        return CompanionBoat(
+            name,
+            vessel_preset(name),
+            load_scenario("experiment").gains,
+            SalvageParams(workspace_radius_m=2.13, water_velocity_model="target_drift"),
+        )
     raise ParameterError("boat", name, "a preset (paper-sim, paper-experiment) or a boat directory")
 
 
@@ -49,5 +57,6 @@ def load_companion_boat(spec: Any) -> CompanionBoat:
         return _preset(str(spec))
     cfg = load_boat(spec)  # pragma: no cover -- once the boat configuration lands on main
     sections = getattr(cfg, "sections", {}) or {}
-    return CompanionBoat(cfg.name, cfg.vessel, cfg.gains, cfg.salvage,
-                         AutopilotConfig.from_mapping(sections.get("autopilot")))
+    return CompanionBoat(
+        cfg.name, cfg.vessel, cfg.gains, cfg.salvage, AutopilotConfig.from_mapping(sections.get("autopilot"))
+    )

@@ -35,9 +35,22 @@ from usv_salvage.onwater.autopilot import AutopilotConfig, rc_override_for
 from usv_salvage.onwater.frames import psi_to_compass
 from usv_salvage.types import ControlOutput, VesselState
 
-MODE_NUMBERS = {"MANUAL": 0, "ACRO": 1, "STEERING": 3, "HOLD": 4, "LOITER": 5, "FOLLOW": 6,
-                "SIMPLE": 7, "DOCK": 8, "CIRCLE": 9, "AUTO": 10, "RTL": 11, "SMART_RTL": 12,
-                "GUIDED": 15, "INITIALISING": 16}
+MODE_NUMBERS = {
+    "MANUAL": 0,
+    "ACRO": 1,
+    "STEERING": 3,
+    "HOLD": 4,
+    "LOITER": 5,
+    "FOLLOW": 6,
+    "SIMPLE": 7,
+    "DOCK": 8,
+    "CIRCLE": 9,
+    "AUTO": 10,
+    "RTL": 11,
+    "SMART_RTL": 12,
+    "GUIDED": 15,
+    "INITIALISING": 16,
+}
 MODE_NAMES = {v: k for k, v in MODE_NUMBERS.items()}
 OUTPUTS = ("guided", "thrust")
 STOP_PHASES = {"waiting": "waiting for the target", "target_lost": "target lost (controller timeout)"}
@@ -71,9 +84,14 @@ class CompanionSettings:
         return MODE_NUMBERS["GUIDED"] if self.output == "guided" else MODE_NUMBERS["MANUAL"]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"output": self.output, "arm": self.arm, "heartbeat_timeout_s": self.heartbeat_timeout_s,
-                "nav_timeout_s": self.nav_timeout_s, "request_interval_s": self.request_interval_s,
-                "release_repeats": self.release_repeats}
+        return {
+            "output": self.output,
+            "arm": self.arm,
+            "heartbeat_timeout_s": self.heartbeat_timeout_s,
+            "nav_timeout_s": self.nav_timeout_s,
+            "request_interval_s": self.request_interval_s,
+            "release_repeats": self.release_repeats,
+        }
 
 
 @dataclass(frozen=True)
@@ -87,22 +105,41 @@ class CycleInputs:
     ekf_ok: bool = False
     nav: VesselState | None = None
     nav_age_s: float | None = None
-    target_bearing_rad: float | None = None     # global, counter-clockwise from east
+    target_bearing_rad: float | None = None  # global, counter-clockwise from east
     target_range_m: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        nav = None if self.nav is None else {k: getattr(self.nav, k) for k in
-                                              ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")}
-        return {"t_s": self.t_s, "heartbeat_age_s": self.heartbeat_age_s, "mode": self.mode,
-                "armed": self.armed, "ekf_ok": self.ekf_ok, "nav": nav, "nav_age_s": self.nav_age_s,
-                "target_bearing_rad": self.target_bearing_rad, "target_range_m": self.target_range_m}
+        nav = (
+            None
+            if self.nav is None
+            else {k: getattr(self.nav, k) for k in ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")}
+        )
+        return {
+            "t_s": self.t_s,
+            "heartbeat_age_s": self.heartbeat_age_s,
+            "mode": self.mode,
+            "armed": self.armed,
+            "ekf_ok": self.ekf_ok,
+            "nav": nav,
+            "nav_age_s": self.nav_age_s,
+            "target_bearing_rad": self.target_bearing_rad,
+            "target_range_m": self.target_range_m,
+        }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> CycleInputs:
         nav = None if d.get("nav") is None else VesselState(**d["nav"])
-        return cls(d["t_s"], d.get("heartbeat_age_s"), d.get("mode"), bool(d.get("armed")),
-                   bool(d.get("ekf_ok")), nav, d.get("nav_age_s"), d.get("target_bearing_rad"),
-                   d.get("target_range_m"))
+        return cls(
+            d["t_s"],
+            d.get("heartbeat_age_s"),
+            d.get("mode"),
+            bool(d.get("armed")),
+            bool(d.get("ekf_ok")),
+            nav,
+            d.get("nav_age_s"),
+            d.get("target_bearing_rad"),
+            d.get("target_range_m"),
+        )
 
 
 @dataclass(frozen=True)
@@ -110,11 +147,11 @@ class Command:
     """What goes to the autopilot this period. kind: none | guided | guided_stop | rc | rc_release."""
 
     kind: str = "none"
-    yaw_cw_rad: float | None = None       # guided: compass heading
-    speed_mps: float | None = None        # guided: signed speed (vx)
-    steering_pwm_us: int | None = None    # rc
-    throttle_pwm_us: int | None = None    # rc
-    motor_left: float | None = None       # rc: what the mixer will output
+    yaw_cw_rad: float | None = None  # guided: compass heading
+    speed_mps: float | None = None  # guided: signed speed (vx)
+    steering_pwm_us: int | None = None  # rc
+    throttle_pwm_us: int | None = None  # rc
+    motor_left: float | None = None  # rc: what the mixer will output
     motor_right: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -138,21 +175,37 @@ class CycleOutputs:
         ctrl = None
         if self.control is not None:
             c = self.control
-            ctrl = {"n_left_rps": c.propellers.n_left_rps, "n_right_rps": c.propellers.n_right_rps,
-                    "saturated": bool(c.propellers.saturated), "psi_d_rad": c.psi_d_rad,
-                    "u_d_mps": c.u_d_mps, "phase": c.phase,
-                    "diagnostics": {k: c.diagnostics[k] for k in sorted(c.diagnostics)}}
-        return {"state": self.state, "reason": self.reason, "command": self.command.to_dict(),
-                "requests": list(self.requests), "events": list(self.events), "control": ctrl,
-                "controller_reset": self.controller_reset}
+            ctrl = {
+                "n_left_rps": c.propellers.n_left_rps,
+                "n_right_rps": c.propellers.n_right_rps,
+                "saturated": bool(c.propellers.saturated),
+                "psi_d_rad": c.psi_d_rad,
+                "u_d_mps": c.u_d_mps,
+                "phase": c.phase,
+                "diagnostics": {k: c.diagnostics[k] for k in sorted(c.diagnostics)},
+            }
+        return {
+            "state": self.state,
+            "reason": self.reason,
+            "command": self.command.to_dict(),
+            "requests": list(self.requests),
+            "events": list(self.events),
+            "control": ctrl,
+            "controller_reset": self.controller_reset,
+        }
 
 
 class CompanionCore:
     """The decision logic (see the module docstring). `controller_factory()` builds the
     controller (anything with `update(t_s, nav, bearing, range, bearing_frame=...)`)."""
 
-    def __init__(self, settings: CompanionSettings, controller_factory: Callable[[], Any],
-                 n_max_rps: float, autopilot: AutopilotConfig | None = None) -> None:
+    def __init__(
+        self,
+        settings: CompanionSettings,
+        controller_factory: Callable[[], Any],
+        n_max_rps: float,
+        autopilot: AutopilotConfig | None = None,
+    ) -> None:
         self.settings = settings
         self.factory = controller_factory
         self.n_max_rps = float(n_max_rps)
@@ -176,14 +229,21 @@ class CompanionCore:
 
     def _rc(self, n_left: float, n_right: float) -> Command:
         rc = rc_override_for(n_left, n_right, self.n_max_rps, self.autopilot)
-        return Command("rc", steering_pwm_us=rc.steering_pwm_us, throttle_pwm_us=rc.throttle_pwm_us,
-                       motor_left=rc.motor_left, motor_right=rc.motor_right)
+        return Command(
+            "rc",
+            steering_pwm_us=rc.steering_pwm_us,
+            throttle_pwm_us=rc.throttle_pwm_us,
+            motor_left=rc.motor_left,
+            motor_right=rc.motor_right,
+        )
 
     def _command_for(self, out: ControlOutput) -> tuple[Command, str]:
         if out.phase in STOP_PHASES:
             return self.stop_command(), STOP_PHASES[out.phase]
         if self.settings.output == "guided":
-            return Command("guided", yaw_cw_rad=psi_to_compass(out.psi_d_rad), speed_mps=float(out.u_d_mps)), ""
+            return Command(
+                "guided", yaw_cw_rad=psi_to_compass(out.psi_d_rad), speed_mps=float(out.u_d_mps)
+            ), ""
         return self._rc(out.propellers.n_left_rps, out.propellers.n_right_rps), ""
 
     def _release(self, reason: str, events: list[str]) -> CycleOutputs:
@@ -275,13 +335,15 @@ class CompanionCore:
             self.controller = self.factory()
             reset = True
         try:
-            out = self.controller.update(inp.t_s, inp.nav, inp.target_bearing_rad, inp.target_range_m,
-                                         bearing_frame="global")
+            out = self.controller.update(
+                inp.t_s, inp.nav, inp.target_bearing_rad, inp.target_range_m, bearing_frame="global"
+            )
         except Exception as exc:  # noqa: BLE001 -- the loop never raises; the boat stops instead
             self.controller_errors += 1
             self.in_failsafe = f"controller rejected its input: {exc}"
-            return CycleOutputs("active", self.in_failsafe, self.stop_command(), events=events,
-                                controller_reset=reset)
+            return CycleOutputs(
+                "active", self.in_failsafe, self.stop_command(), events=events, controller_reset=reset
+            )
         cmd, reason = self._command_for(out)
         return CycleOutputs("active", reason, cmd, events=events, control=out, controller_reset=reset)
 

@@ -58,8 +58,14 @@ class TargetObservation:
         return self.bearing_cw_deg is not None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"time_s": self.time_s, "age_s": self.age_s, "bearing_cw_deg": self.bearing_cw_deg,
-                "range_m": self.range_m, "lat_deg": self.lat_deg, "lon_deg": self.lon_deg}
+        return {
+            "time_s": self.time_s,
+            "age_s": self.age_s,
+            "bearing_cw_deg": self.bearing_cw_deg,
+            "range_m": self.range_m,
+            "lat_deg": self.lat_deg,
+            "lon_deg": self.lon_deg,
+        }
 
 
 def _number(value: Any) -> float | None:
@@ -77,10 +83,20 @@ class TargetFeed:
     so they are in the simulator's seconds like the rest of the companion's clock).
     """
 
-    def __init__(self, max_age_s: float = 1.0, max_future_s: float = 0.5, max_range_m: float = 10000.0,
-                 max_bytes: int = 4096, time_scale: float = 1.0) -> None:
-        for name, value in (("max_age_s", max_age_s), ("max_future_s", max_future_s),
-                            ("max_range_m", max_range_m), ("time_scale", time_scale)):
+    def __init__(
+        self,
+        max_age_s: float = 1.0,
+        max_future_s: float = 0.5,
+        max_range_m: float = 10000.0,
+        max_bytes: int = 4096,
+        time_scale: float = 1.0,
+    ) -> None:
+        for name, value in (
+            ("max_age_s", max_age_s),
+            ("max_future_s", max_future_s),
+            ("max_range_m", max_range_m),
+            ("time_scale", time_scale),
+        ):
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ParameterError(name, value, "a number > 0", "target feed")
         self.max_age_s = float(max_age_s)
@@ -116,12 +132,14 @@ class TargetFeed:
             self.accepted += 1
             return obs
 
-    def submit_bearing_range(self, time_s: float, bearing_cw_deg: float, range_m: float,
-                             now_unix_s: float) -> TargetObservation | None:
+    def submit_bearing_range(
+        self, time_s: float, bearing_cw_deg: float, range_m: float, now_unix_s: float
+    ) -> TargetObservation | None:
         return self.submit({"time_s": time_s, "bearing_deg": bearing_cw_deg, "range_m": range_m}, now_unix_s)
 
-    def submit_position(self, time_s: float, lat_deg: float, lon_deg: float,
-                        now_unix_s: float) -> TargetObservation | None:
+    def submit_position(
+        self, time_s: float, lat_deg: float, lon_deg: float, now_unix_s: float
+    ) -> TargetObservation | None:
         return self.submit({"time_s": time_s, "lat_deg": lat_deg, "lon_deg": lon_deg}, now_unix_s)
 
     def take(self) -> TargetObservation | None:

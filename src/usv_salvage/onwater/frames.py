@@ -76,8 +76,9 @@ class Datum:
 
     def to_geodetic(self, x_m: float, y_m: float) -> tuple[float, float]:
         """(lat, lon) in degrees of a local (x east, y north) position."""
-        lat, lon, _h = pymap3d.enu2geodetic(float(x_m), float(y_m), 0.0, self.lat_deg, self.lon_deg,
-                                            self.alt_m)
+        lat, lon, _h = pymap3d.enu2geodetic(
+            float(x_m), float(y_m), 0.0, self.lat_deg, self.lon_deg, self.alt_m
+        )
         return float(lat), float(lon)
 
 

@@ -20,28 +20,35 @@ from pymavlink import mavutil  # noqa: E402
 MAV = mavutil.mavlink
 GCS_SYSTEM_ID = 255
 COMPANION_COMPONENT_ID = MAV.MAV_COMP_ID_ONBOARD_COMPUTER
-TYPE_MASK_VELOCITY_YAW = 0x9C7        # position, acceleration, yaw rate ignored
-TYPE_MASK_VELOCITY_YAW_RATE = 0x5C7   # position, acceleration, yaw ignored
+TYPE_MASK_VELOCITY_YAW = 0x9C7  # position, acceleration, yaw rate ignored
+TYPE_MASK_VELOCITY_YAW_RATE = 0x5C7  # position, acceleration, yaw ignored
 STREAMS = {  # message id -> what it is for
     MAV.MAVLINK_MSG_ID_ATTITUDE: "heading, yaw rate",
     MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: "position",
     MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED: "velocity",
     MAV.MAVLINK_MSG_ID_EKF_STATUS_REPORT: "EKF flags",
 }
-NON_AUTOPILOT_TYPES = {MAV.MAV_TYPE_GCS, MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_TYPE_GIMBAL,
-                       MAV.MAV_TYPE_ADSB, MAV.MAV_TYPE_CAMERA}
+NON_AUTOPILOT_TYPES = {
+    MAV.MAV_TYPE_GCS,
+    MAV.MAV_TYPE_ONBOARD_CONTROLLER,
+    MAV.MAV_TYPE_GIMBAL,
+    MAV.MAV_TYPE_ADSB,
+    MAV.MAV_TYPE_CAMERA,
+}
 
 
 class MavlinkLink:
     """pymavlink connection plus the few messages the companion uses."""
 
-    def __init__(self, url: str, source_system: int = GCS_SYSTEM_ID,
-                 source_component: int = COMPANION_COMPONENT_ID) -> None:
+    def __init__(
+        self, url: str, source_system: int = GCS_SYSTEM_ID, source_component: int = COMPANION_COMPONENT_ID
+    ) -> None:
         from usv_salvage.errors import ParameterError
 
         try:
-            self.conn = mavutil.mavlink_connection(url, source_system=source_system,
-                                                   source_component=source_component, autoreconnect=True)
+            self.conn = mavutil.mavlink_connection(
+                url, source_system=source_system, source_component=source_component, autoreconnect=True
+            )
         except Exception as exc:  # noqa: BLE001 -- any failure to open is a clear error
             raise ParameterError("connect", url, f"a MAVLink connection pymavlink can open ({exc})") from None
         self.url = url
@@ -76,12 +83,17 @@ class MavlinkLink:
 
     @staticmethod
     def is_autopilot_heartbeat(msg: Any) -> bool:
-        return (getattr(msg, "autopilot", MAV.MAV_AUTOPILOT_INVALID) != MAV.MAV_AUTOPILOT_INVALID
-                and getattr(msg, "type", MAV.MAV_TYPE_GCS) not in NON_AUTOPILOT_TYPES)
+        return (
+            getattr(msg, "autopilot", MAV.MAV_AUTOPILOT_INVALID) != MAV.MAV_AUTOPILOT_INVALID
+            and getattr(msg, "type", MAV.MAV_TYPE_GCS) not in NON_AUTOPILOT_TYPES
+        )
 
     def from_autopilot(self, msg: Any) -> bool:
-        return (self.target_system is not None and msg.get_srcSystem() == self.target_system
-                and msg.get_srcComponent() == self.target_component)
+        return (
+            self.target_system is not None
+            and msg.get_srcSystem() == self.target_system
+            and msg.get_srcComponent() == self.target_component
+        )
 
     def _send(self, name: str, fn: Any, *args: Any) -> None:
         try:
@@ -91,14 +103,23 @@ class MavlinkLink:
             self.errors[f"send_{type(exc).__name__}"] += 1
 
     def heartbeat(self) -> None:
-        self._send("heartbeat", self.mav.heartbeat_send, MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0,
-                   MAV.MAV_STATE_ACTIVE)
+        self._send(
+            "heartbeat",
+            self.mav.heartbeat_send,
+            MAV.MAV_TYPE_GCS,
+            MAV.MAV_AUTOPILOT_INVALID,
+            0,
+            0,
+            MAV.MAV_STATE_ACTIVE,
+        )
 
     def _command(self, name: str, command: int, *params: float) -> None:
         if self.target_system is None:
             return
         p = list(params) + [0.0] * (7 - len(params))
-        self._send(name, self.mav.command_long_send, self.target_system, self.target_component, command, 0, *p)
+        self._send(
+            name, self.mav.command_long_send, self.target_system, self.target_component, command, 0, *p
+        )
 
     def set_mode(self, custom_mode: int) -> None:
         self._command("set_mode", MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
@@ -114,22 +135,62 @@ class MavlinkLink:
     def request_parameter(self, name: str) -> None:
         if self.target_system is None:
             return
-        self._send("param_request_read", self.mav.param_request_read_send, self.target_system,
-                   self.target_component, name.encode(), -1)
+        self._send(
+            "param_request_read",
+            self.mav.param_request_read_send,
+            self.target_system,
+            self.target_component,
+            name.encode(),
+            -1,
+        )
 
     def guided(self, time_boot_ms: int, yaw_cw_rad: float, speed_mps: float) -> None:
         if self.target_system is None:
             return
-        self._send("set_position_target_local_ned", self.mav.set_position_target_local_ned_send,
-                   time_boot_ms, self.target_system, self.target_component, MAV.MAV_FRAME_LOCAL_NED,
-                   TYPE_MASK_VELOCITY_YAW, 0, 0, 0, speed_mps, 0, 0, 0, 0, 0, yaw_cw_rad, 0)
+        self._send(
+            "set_position_target_local_ned",
+            self.mav.set_position_target_local_ned_send,
+            time_boot_ms,
+            self.target_system,
+            self.target_component,
+            MAV.MAV_FRAME_LOCAL_NED,
+            TYPE_MASK_VELOCITY_YAW,
+            0,
+            0,
+            0,
+            speed_mps,
+            0,
+            0,
+            0,
+            0,
+            0,
+            yaw_cw_rad,
+            0,
+        )
 
     def guided_stop(self, time_boot_ms: int) -> None:
         if self.target_system is None:
             return
-        self._send("set_position_target_local_ned", self.mav.set_position_target_local_ned_send,
-                   time_boot_ms, self.target_system, self.target_component, MAV.MAV_FRAME_LOCAL_NED,
-                   TYPE_MASK_VELOCITY_YAW_RATE, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+        self._send(
+            "set_position_target_local_ned",
+            self.mav.set_position_target_local_ned_send,
+            time_boot_ms,
+            self.target_system,
+            self.target_component,
+            MAV.MAV_FRAME_LOCAL_NED,
+            TYPE_MASK_VELOCITY_YAW_RATE,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
 
     def rc_override(self, channels: dict[int, int]) -> None:
         """Override RC channels 1-8 (0 releases a channel; the others are left alone)."""
@@ -138,8 +199,13 @@ class MavlinkLink:
         ch = [65535] * 8
         for number, pwm in channels.items():
             ch[number - 1] = int(pwm)
-        self._send("rc_channels_override", self.mav.rc_channels_override_send, self.target_system,
-                   self.target_component, *ch)
+        self._send(
+            "rc_channels_override",
+            self.mav.rc_channels_override_send,
+            self.target_system,
+            self.target_component,
+            *ch,
+        )
 
     def close(self) -> None:
         try:

@@ -64,10 +64,10 @@ class NavFix:
     """The assembled own state with its age and where it came from."""
 
     state: VesselState
-    measured_s: float          # companion clock time of the oldest part
+    measured_s: float  # companion clock time of the oldest part
     lat_deg: float
     lon_deg: float
-    velocity_source: str       # "local_position_ned" or "global_position_int"
+    velocity_source: str  # "local_position_ned" or "global_position_int"
 
 
 class NavigationAssembler:
@@ -77,10 +77,10 @@ class NavigationAssembler:
         self.datum = datum
         self.sync = TimeSync()
         self.rejected: Counter[str] = Counter()
-        self._pos: tuple[float, float, float, float, float] | None = None   # t, lat, lon, vn, ve
+        self._pos: tuple[float, float, float, float, float] | None = None  # t, lat, lon, vn, ve
         self._xy: tuple[float, float] = (0.0, 0.0)
-        self._vel: tuple[float, float, float] | None = None                 # t, vn, ve
-        self._att: tuple[float, float, float] | None = None                 # t, psi, r
+        self._vel: tuple[float, float, float] | None = None  # t, vn, ve
+        self._att: tuple[float, float, float] | None = None  # t, psi, r
         self.history: deque[tuple[float, float, float, float]] = deque(maxlen=200)  # t, x, y, psi
 
     def _stamp(self, msg: Any, arrival_s: float) -> float | None:

@@ -32,27 +32,55 @@ _VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
 _QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
 SCHEMAS: dict[str, dict[str, Any]] = {
     "foxglove.LocationFix": {
-        "type": "object", "title": "foxglove.LocationFix",
-        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "latitude": {"type": "number"},
-                       "longitude": {"type": "number"}, "altitude": {"type": "number"},
-                       "position_covariance": {"type": "array", "items": {"type": "number"}},
-                       "position_covariance_type": {"type": "integer"}}},
+        "type": "object",
+        "title": "foxglove.LocationFix",
+        "properties": {
+            "timestamp": _TIME,
+            "frame_id": {"type": "string"},
+            "latitude": {"type": "number"},
+            "longitude": {"type": "number"},
+            "altitude": {"type": "number"},
+            "position_covariance": {"type": "array", "items": {"type": "number"}},
+            "position_covariance_type": {"type": "integer"},
+        },
+    },
     "foxglove.PoseInFrame": {
-        "type": "object", "title": "foxglove.PoseInFrame",
-        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"},
-                       "pose": {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}}},
+        "type": "object",
+        "title": "foxglove.PoseInFrame",
+        "properties": {
+            "timestamp": _TIME,
+            "frame_id": {"type": "string"},
+            "pose": {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}},
+        },
+    },
     "foxglove.Log": {
-        "type": "object", "title": "foxglove.Log",
-        "properties": {"timestamp": _TIME, "level": {"type": "integer"}, "message": {"type": "string"},
-                       "name": {"type": "string"}, "file": {"type": "string"}, "line": {"type": "integer"}}},
+        "type": "object",
+        "title": "foxglove.Log",
+        "properties": {
+            "timestamp": _TIME,
+            "level": {"type": "integer"},
+            "message": {"type": "string"},
+            "name": {"type": "string"},
+            "file": {"type": "string"},
+            "line": {"type": "integer"},
+        },
+    },
     "usv_salvage.Cycle": {
-        "type": "object", "title": "usv_salvage.Cycle",
+        "type": "object",
+        "title": "usv_salvage.Cycle",
         "description": "One control period: inputs of CompanionCore.step, its outputs, and I/O figures.",
-        "properties": {"inputs": {"type": "object"}, "outputs": {"type": "object"}, "io": {"type": "object"}}},
+        "properties": {"inputs": {"type": "object"}, "outputs": {"type": "object"}, "io": {"type": "object"}},
+    },
     "usv_salvage.Meta": {"type": "object", "title": "usv_salvage.Meta"},
 }
-TOPICS = {META_TOPIC: "usv_salvage.Meta", CYCLE_TOPIC: "usv_salvage.Cycle", "/boat/fix": "foxglove.LocationFix",
-          "/target/fix": "foxglove.LocationFix", "/boat/pose": "foxglove.PoseInFrame", "/log": "foxglove.Log"}
+TOPICS = {
+    META_TOPIC: "usv_salvage.Meta",
+    CYCLE_TOPIC: "usv_salvage.Cycle",
+    "/boat/fix": "foxglove.LocationFix",
+    "/target/fix": "foxglove.LocationFix",
+    "/boat/pose": "foxglove.PoseInFrame",
+    "/log": "foxglove.Log",
+}
 LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
 
 
@@ -89,10 +117,14 @@ class FlightRecorder:
         self._file = open(self.path, "wb")  # noqa: SIM115 -- closed in close()
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="usv-salvage")
-        schema_ids = {name: self._writer.register_schema(name, "jsonschema", dumps(schema))
-                      for name, schema in SCHEMAS.items()}
-        self._channels = {topic: self._writer.register_channel(topic, "json", schema_ids[schema])
-                          for topic, schema in TOPICS.items()}
+        schema_ids = {
+            name: self._writer.register_schema(name, "jsonschema", dumps(schema))
+            for name, schema in SCHEMAS.items()
+        }
+        self._channels = {
+            topic: self._writer.register_channel(topic, "json", schema_ids[schema])
+            for topic, schema in TOPICS.items()
+        }
         self._seq = 0
         self.closed = False
         self._write(META_TOPIC, meta, 0)
@@ -101,26 +133,56 @@ class FlightRecorder:
         if self.closed:
             return
         self._seq += 1
-        self._writer.add_message(self._channels[topic], log_time=t_ns, data=dumps(obj),
-                                 publish_time=t_ns, sequence=self._seq)
+        self._writer.add_message(
+            self._channels[topic], log_time=t_ns, data=dumps(obj), publish_time=t_ns, sequence=self._seq
+        )
 
     def cycle(self, t_ns: int, inputs: dict[str, Any], outputs: dict[str, Any], io: dict[str, Any]) -> None:
         self._write(CYCLE_TOPIC, {"inputs": inputs, "outputs": outputs, "io": io}, t_ns)
 
     def location(self, topic: str, t_ns: int, lat_deg: float, lon_deg: float, frame: str) -> None:
-        self._write(topic, {"timestamp": _stamp(t_ns), "frame_id": frame, "latitude": lat_deg,
-                            "longitude": lon_deg, "altitude": 0.0, "position_covariance": [0.0] * 9,
-                            "position_covariance_type": 0}, t_ns)
+        self._write(
+            topic,
+            {
+                "timestamp": _stamp(t_ns),
+                "frame_id": frame,
+                "latitude": lat_deg,
+                "longitude": lon_deg,
+                "altitude": 0.0,
+                "position_covariance": [0.0] * 9,
+                "position_covariance_type": 0,
+            },
+            t_ns,
+        )
 
     def pose(self, t_ns: int, x_m: float, y_m: float, psi_rad: float) -> None:
         half = 0.5 * psi_rad
-        self._write("/boat/pose", {"timestamp": _stamp(t_ns), "frame_id": "enu", "pose": {
-            "position": {"x": x_m, "y": y_m, "z": 0.0},
-            "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}}}, t_ns)
+        self._write(
+            "/boat/pose",
+            {
+                "timestamp": _stamp(t_ns),
+                "frame_id": "enu",
+                "pose": {
+                    "position": {"x": x_m, "y": y_m, "z": 0.0},
+                    "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)},
+                },
+            },
+            t_ns,
+        )
 
     def log(self, t_ns: int, level: str, message: str) -> None:
-        self._write("/log", {"timestamp": _stamp(t_ns), "level": LOG_LEVELS.get(level, 2), "message": message,
-                             "name": "usv-salvage mavlink", "file": "", "line": 0}, t_ns)
+        self._write(
+            "/log",
+            {
+                "timestamp": _stamp(t_ns),
+                "level": LOG_LEVELS.get(level, 2),
+                "message": message,
+                "name": "usv-salvage mavlink",
+                "file": "",
+                "line": 0,
+            },
+            t_ns,
+        )
 
     def close(self) -> None:
         if self.closed:
@@ -132,8 +194,9 @@ class FlightRecorder:
             self._file.close()
 
 
-def read_log(path: str | Path, topics: tuple[str, ...] = (META_TOPIC, CYCLE_TOPIC)
-             ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, list[dict[str, Any]]]]:
+def read_log(
+    path: str | Path, topics: tuple[str, ...] = (META_TOPIC, CYCLE_TOPIC)
+) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, list[dict[str, Any]]]]:
     """(meta, cycles, other topics) of a flight log; a file cut short is read up to its last
     complete chunk. A missing or foreign file is a ScenarioError naming it."""
     from mcap.reader import NonSeekingReader, make_reader

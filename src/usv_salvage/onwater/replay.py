@@ -49,9 +49,13 @@ class ReplayReport:
 
 
 def boat_from_meta(meta: dict[str, Any]) -> CompanionBoat:
-    return CompanionBoat(meta["boat"], VesselParams.from_mapping(meta["vessel"]),
-                         ControllerGains.from_mapping(meta["gains"]), SalvageParams.from_mapping(meta["salvage"]),
-                         AutopilotConfig.from_mapping(meta["autopilot"]))
+    return CompanionBoat(
+        meta["boat"],
+        VesselParams.from_mapping(meta["vessel"]),
+        ControllerGains.from_mapping(meta["gains"]),
+        SalvageParams.from_mapping(meta["salvage"]),
+        AutopilotConfig.from_mapping(meta["autopilot"]),
+    )
 
 
 def _controller_class(path: str) -> Any:
@@ -78,9 +82,12 @@ def _diff(a: Any, b: Any, where: str = "") -> str | None:
 def replay_log(path: str | Path) -> tuple[ReplayReport, SimResult]:
     meta, cycles, _other = read_log(path)
     boat = boat_from_meta(meta)
-    core = CompanionCore(CompanionSettings(**meta["settings"]),
-                         controller_factory_for(boat, _controller_class(meta["controller_class"])),
-                         boat.vessel.n_max_rps, boat.autopilot)
+    core = CompanionCore(
+        CompanionSettings(**meta["settings"]),
+        controller_factory_for(boat, _controller_class(meta["controller_class"])),
+        boat.vessel.n_max_rps,
+        boat.autopilot,
+    )
     rep = ReplayReport()
     for c in cycles:
         inputs = CycleInputs.from_dict(c["inputs"])
@@ -97,7 +104,11 @@ def replay_log(path: str | Path) -> tuple[ReplayReport, SimResult]:
         if out != rec:
             rep.mismatches += 1
             if rep.first_mismatch is None:
-                rep.first_mismatch = {"cycle": rep.cycles - 1, "t_s": inputs.t_s, "difference": _diff(out, rec)}
+                rep.first_mismatch = {
+                    "cycle": rep.cycles - 1,
+                    "t_s": inputs.t_s,
+                    "difference": _diff(out, rec),
+                }
     return rep, result_from_cycles(meta, cycles, boat)
 
 
@@ -131,13 +142,16 @@ def result_from_cycles(meta: dict[str, Any], cycles: list[dict[str, Any]], boat:
             target[k] = xy
     have = ~np.isnan(target[:, 0])
     target_xy = None
-    summary: dict[str, Any] = {"workspace_radius_m": boat.salvage.workspace_radius_m,
-                               "aux_radius_m": boat.salvage.aux_radius_m,
-                               "hull_length_m": boat.vessel.length_m, "hull_beam_m": boat.vessel.beam_m}
+    summary: dict[str, Any] = {
+        "workspace_radius_m": boat.salvage.workspace_radius_m,
+        "aux_radius_m": boat.salvage.aux_radius_m,
+        "hull_length_m": boat.vessel.length_m,
+        "hull_beam_m": boat.vessel.beam_m,
+    }
     if have.any():
         first = int(np.argmax(have))
         target[:first] = target[first]
-        for k in range(first + 1, n):   # hold the last observation between observations
+        for k in range(first + 1, n):  # hold the last observation between observations
             if not have[k]:
                 target[k] = target[k - 1]
         target_xy = target
@@ -146,11 +160,23 @@ def result_from_cycles(meta: dict[str, Any], cycles: list[dict[str, Any]], boat:
         summary["final_heading_rad"] = float(states[-1, 2])
         cap = diag.get("captured_est")
         summary["captured"] = bool(cap is not None and cap[-1] == 1.0)
-    return SimResult(time_s=t, states=states, n_cmd_rps=n_cmd, n_act_rps=n_cmd.copy(), psi_d_rad=psi_d,
-                     u_d_mps=u_d, phase=np.array(phase, dtype=object), diagnostics=diag, target_xy_m=target_xy,
-                     meta={"kind": "mission", "summary": summary,
-                           "description": f"flight log: {meta.get('boat')} via {meta.get('connect')} "
-                                          f"({meta['settings']['output']})"})
+    return SimResult(
+        time_s=t,
+        states=states,
+        n_cmd_rps=n_cmd,
+        n_act_rps=n_cmd.copy(),
+        psi_d_rad=psi_d,
+        u_d_mps=u_d,
+        phase=np.array(phase, dtype=object),
+        diagnostics=diag,
+        target_xy_m=target_xy,
+        meta={
+            "kind": "mission",
+            "summary": summary,
+            "description": f"flight log: {meta.get('boat')} via {meta.get('connect')} "
+            f"({meta['settings']['output']})",
+        },
+    )
 
 
 def first_capture_s(result: SimResult, window_s: float = 10.0) -> float | None:

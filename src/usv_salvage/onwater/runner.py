@@ -89,12 +89,20 @@ class RunSummary:
 class Companion:
     """The MAVLink companion: `Companion(...).run(duration_s)`."""
 
-    def __init__(self, connect: str | MavlinkLink, boat: CompanionBoat, target: TargetFeed,
-                 settings: CompanionSettings | None = None, rate_hz: float = 10.0,
-                 log_path: str | Path | None = None, datum: Datum | None = None,
-                 time_scale: float = 1.0, controller_class: Any = None,
-                 on_cycle: Callable[[CycleInputs, CycleOutputs], None] | None = None,
-                 say: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self,
+        connect: str | MavlinkLink,
+        boat: CompanionBoat,
+        target: TargetFeed,
+        settings: CompanionSettings | None = None,
+        rate_hz: float = 10.0,
+        log_path: str | Path | None = None,
+        datum: Datum | None = None,
+        time_scale: float = 1.0,
+        controller_class: Any = None,
+        on_cycle: Callable[[CycleInputs, CycleOutputs], None] | None = None,
+        say: Callable[[str], None] | None = None,
+    ) -> None:
         from usv_salvage.errors import ParameterError
 
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 0.5 <= rate_hz <= 100.0):
@@ -112,8 +120,12 @@ class Companion:
         self.feed.time_scale = self.time_scale
         self.nav = NavigationAssembler(datum)
         self.controller_class = controller_class
-        self.core = CompanionCore(self.settings, controller_factory_for(boat, controller_class),
-                                  boat.vessel.n_max_rps, boat.autopilot)
+        self.core = CompanionCore(
+            self.settings,
+            controller_factory_for(boat, controller_class),
+            boat.vessel.n_max_rps,
+            boat.autopilot,
+        )
         self.on_cycle = on_cycle
         self.say = say or (lambda _m: None)
         self.log_path = Path(log_path) if log_path is not None else None
@@ -155,12 +167,21 @@ class Companion:
         if cls is None:
             from usv_salvage.salvage import SalvageController as cls  # noqa: N813
         b = self.boat
-        return {"format": "usv-salvage flight log 1", "package_version": getattr(usv_salvage, "__version__", ""),
-                "boat": b.name, "vessel": b.vessel.to_dict(), "gains": b.gains.to_dict(),
-                "salvage": b.salvage.to_dict(), "autopilot": b.autopilot.to_dict(),
-                "settings": self.settings.to_dict(), "rate_hz": self.rate_hz, "time_scale": self.time_scale,
-                "controller_class": f"{cls.__module__}.{cls.__qualname__}", "connect": self.link.url,
-                "datum": None if self.nav.datum is None else self.nav.datum.__dict__}
+        return {
+            "format": "usv-salvage flight log 1",
+            "package_version": getattr(usv_salvage, "__version__", ""),
+            "boat": b.name,
+            "vessel": b.vessel.to_dict(),
+            "gains": b.gains.to_dict(),
+            "salvage": b.salvage.to_dict(),
+            "autopilot": b.autopilot.to_dict(),
+            "settings": self.settings.to_dict(),
+            "rate_hz": self.rate_hz,
+            "time_scale": self.time_scale,
+            "controller_class": f"{cls.__module__}.{cls.__qualname__}",
+            "connect": self.link.url,
+            "datum": None if self.nav.datum is None else self.nav.datum.__dict__,
+        }
 
     # --- the loop -------------------------------------------------------------------------------
 
@@ -195,8 +216,9 @@ class Companion:
                 try:
                     self._cycle(start)
                 except Exception as exc:  # noqa: BLE001 -- a bug in I/O code must not kill the loop
-                    self.summary.link_errors[f"cycle_{type(exc).__name__}"] = \
+                    self.summary.link_errors[f"cycle_{type(exc).__name__}"] = (
                         self.summary.link_errors.get(f"cycle_{type(exc).__name__}", 0) + 1
+                    )
                 end = self.clock.now()
                 s.cycles += 1
                 s.max_work_s = max(s.max_work_s, end - start)
@@ -271,7 +293,9 @@ class Companion:
             name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
             self.params[name.rstrip("\x00")] = float(msg.param_value)
 
-    def _target(self, obs: TargetObservation | None, now: float, fix: Any) -> tuple[float | None, float | None]:
+    def _target(
+        self, obs: TargetObservation | None, now: float, fix: Any
+    ) -> tuple[float | None, float | None]:
         """The observation as a global bearing and range from the current position. A bearing/range
         is placed with the pose at the time it was measured (latency compensation)."""
         if obs is not None:
@@ -298,7 +322,10 @@ class Companion:
         if now - self._last_heartbeat_sent >= 1.0:
             self.link.heartbeat()
             self._last_heartbeat_sent = now
-        if self.link.target_system is not None and now - self._last_streams_request >= STREAM_REQUEST_INTERVAL_S:
+        if (
+            self.link.target_system is not None
+            and now - self._last_streams_request >= STREAM_REQUEST_INTERVAL_S
+        ):
             fix_age = None
             f = self.nav.fix(now)
             if f is not None:
@@ -312,13 +339,23 @@ class Companion:
         fix = self.nav.fix(now)
         obs = self.feed.take()
         bearing, rng = self._target(obs, now, fix)
-        ekf_ok = (self._ekf_flags is not None and now - self._ekf_at <= 5.0
-                  and bool(self._ekf_flags & EKF_POS_HORIZ_ABS) and not self._ekf_flags & EKF_CONST_POS_MODE)
+        ekf_ok = (
+            self._ekf_flags is not None
+            and now - self._ekf_at <= 5.0
+            and bool(self._ekf_flags & EKF_POS_HORIZ_ABS)
+            and not self._ekf_flags & EKF_CONST_POS_MODE
+        )
         inputs = CycleInputs(
-            t_s=now, heartbeat_age_s=None if self._hb_at is None else now - self._hb_at,
-            mode=self._mode, armed=self._armed, ekf_ok=ekf_ok,
-            nav=None if fix is None else fix.state, nav_age_s=None if fix is None else now - fix.measured_s,
-            target_bearing_rad=bearing, target_range_m=rng)
+            t_s=now,
+            heartbeat_age_s=None if self._hb_at is None else now - self._hb_at,
+            mode=self._mode,
+            armed=self._armed,
+            ekf_ok=ekf_ok,
+            nav=None if fix is None else fix.state,
+            nav_age_s=None if fix is None else now - fix.measured_s,
+            target_bearing_rad=bearing,
+            target_range_m=rng,
+        )
         out = self.core.step(inputs)
         self._check_parameters(now)
         for request in out.requests:
@@ -329,8 +366,11 @@ class Companion:
         self._send(out.command, now)
         if out.state != self.summary.state or out.reason != self.summary.reason:
             if out.reason != self.summary.reason:
-                self._event(now, f"{out.state}: {out.reason or 'controlling'}"
-                            f" (mode {mode_name(self._mode)}, {'armed' if self._armed else 'disarmed'})")
+                self._event(
+                    now,
+                    f"{out.state}: {out.reason or 'controlling'}"
+                    f" (mode {mode_name(self._mode)}, {'armed' if self._armed else 'disarmed'})",
+                )
             self.summary.state, self.summary.reason = out.state, out.reason
         for e in out.events:
             self._event(now, e)
@@ -346,8 +386,11 @@ class Companion:
             got = self.params.get(name)
             if got is not None and abs(got - value) > 1e-3 and name not in self.summary.parameter_mismatches:
                 self.summary.parameter_mismatches[name] = (got, value)
-                self._event(now, f"autopilot parameter {name} = {got:g}, the thrust mapping assumes {value:g}",
-                            "warning")
+                self._event(
+                    now,
+                    f"autopilot parameter {name} = {got:g}, the thrust mapping assumes {value:g}",
+                    "warning",
+                )
 
     def _send(self, cmd: Any, now: float) -> None:
         ms = int(max(now, 0.0) * 1000) & 0xFFFFFFFF
@@ -357,26 +400,36 @@ class Companion:
         elif cmd.kind == "guided_stop":
             self.link.guided_stop(ms)
         elif cmd.kind == "rc":
-            self.link.rc_override({ap.steering_channel: cmd.steering_pwm_us, ap.throttle_channel: cmd.throttle_pwm_us})
+            self.link.rc_override(
+                {ap.steering_channel: cmd.steering_pwm_us, ap.throttle_channel: cmd.throttle_pwm_us}
+            )
         elif cmd.kind == "rc_release":
             self.link.rc_override({ap.steering_channel: 0, ap.throttle_channel: 0})
 
-    def _record(self, now: float, inputs: CycleInputs, out: CycleOutputs, obs: TargetObservation | None,
-                fix: Any) -> None:
+    def _record(
+        self, now: float, inputs: CycleInputs, out: CycleOutputs, obs: TargetObservation | None, fix: Any
+    ) -> None:
         if self.recorder is None:
             return
         t_ns = time.time_ns()
-        io = {"observation": None if obs is None else obs.to_dict(),
-              "target_xy_m": None if self._target_xy is None else list(self._target_xy),
-              "feed": self.feed.counters(), "missed_deadlines": self.summary.missed_deadlines,
-              "velocity_source": None if fix is None else fix.velocity_source,
-              "datum": None if self.nav.datum is None else [self.nav.datum.lat_deg, self.nav.datum.lon_deg]}
+        io = {
+            "observation": None if obs is None else obs.to_dict(),
+            "target_xy_m": None if self._target_xy is None else list(self._target_xy),
+            "feed": self.feed.counters(),
+            "missed_deadlines": self.summary.missed_deadlines,
+            "velocity_source": None if fix is None else fix.velocity_source,
+            "datum": None if self.nav.datum is None else [self.nav.datum.lat_deg, self.nav.datum.lon_deg],
+        }
         self.recorder.cycle(t_ns, inputs.to_dict(), out.to_dict(), io)
         if fix is not None:
             self.recorder.location("/boat/fix", t_ns, fix.lat_deg, fix.lon_deg, "boat")
             self.recorder.pose(t_ns, fix.state.x_m, fix.state.y_m, fix.state.psi_rad)
-        if (obs is not None and self._target_xy is not None and self.nav.datum is not None
-                and now - self._last_target_fix >= 1.0):
+        if (
+            obs is not None
+            and self._target_xy is not None
+            and self.nav.datum is not None
+            and now - self._last_target_fix >= 1.0
+        ):
             self._last_target_fix = now
             lat, lon = self.nav.datum.to_geodetic(*self._target_xy)
             self.recorder.location("/target/fix", t_ns, lat, lon, "target")
