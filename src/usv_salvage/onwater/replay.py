@@ -23,9 +23,10 @@ from usv_salvage.onwater.boat import CompanionBoat
 from usv_salvage.onwater.core import CompanionCore, CompanionSettings, CycleInputs
 from usv_salvage.onwater.recorder import dumps, read_log
 from usv_salvage.onwater.runner import controller_factory_for
-from usv_salvage.params import ControllerGains, VesselParams
+from usv_salvage.params import ControllerGains
 from usv_salvage.salvage import SalvageParams
 from usv_salvage.sim.result import SimResult
+from usv_salvage.vessels import vessel_from_mapping
 
 
 @dataclass
@@ -51,7 +52,7 @@ class ReplayReport:
 def boat_from_meta(meta: dict[str, Any]) -> CompanionBoat:
     return CompanionBoat(
         meta["boat"],
-        VesselParams.from_mapping(meta["vessel"]),
+        vessel_from_mapping(meta["vessel"]),
         ControllerGains.from_mapping(meta["gains"]),
         SalvageParams.from_mapping(meta["salvage"]),
         AutopilotConfig.from_mapping(meta["autopilot"]),

@@ -162,6 +162,7 @@ class Companion:
 
     def meta(self) -> dict[str, Any]:
         import usv_salvage
+        from usv_salvage.vessels import vessel_to_dict
 
         cls = self.controller_class
         if cls is None:
@@ -171,7 +172,7 @@ class Companion:
             "format": "usv-salvage flight log 1",
             "package_version": getattr(usv_salvage, "__version__", ""),
             "boat": b.name,
-            "vessel": b.vessel.to_dict(),
+            "vessel": vessel_to_dict(b.vessel),
             "gains": b.gains.to_dict(),
             "salvage": b.salvage.to_dict(),
             "autopilot": b.autopilot.to_dict(),
