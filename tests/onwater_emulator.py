@@ -1,27 +1,39 @@
-"""An autopilot emulator for the companion's tests: speaks MAVLink (pymavlink, UDP loopback) like
-ArduPilot Rover for the messages the companion uses, around the package's own plant.
+"""An autopilot emulator for the companion's tests: speaks MAVLink (pymavlink) like ArduPilot Rover
+for the messages the companion uses, around the package's own plant.
 
 - HEARTBEAT at 1 Hz (type surface boat, ArduPilot, custom mode, armed flag); the streams the
   client requests with MAV_CMD_SET_MESSAGE_INTERVAL (ATTITUDE, GLOBAL_POSITION_INT,
-  LOCAL_POSITION_NED, EKF_STATUS_REPORT); EKF "constant position" until `ekf_ready_s`.
+  LOCAL_POSITION_NED, EKF_STATUS_REPORT, SERVO_OUTPUT_RAW); EKF "constant position" until
+  `ekf_ready_s`.
 - MAV_CMD_DO_SET_MODE (GUIDED refused before the EKF is ready), MAV_CMD_COMPONENT_ARM_DISARM,
-  PARAM_REQUEST_READ (the parameters of `AutopilotConfig.expected_parameters`).
+  PARAM_REQUEST_READ (the parameters of `AutopilotConfig.expected_parameters`, overridable).
 - GUIDED: SET_POSITION_TARGET_LOCAL_NED as Rover reads it (speed = |(vx, vy)| signed by vx, yaw,
   or yaw rate), capped at `speed_max_mps`, dropped after 3 s; the speed and heading are held by
   the package's PID (`HeadingSpeedController`), which stands in for Rover's controllers.
 - MANUAL: RC_CHANNELS_OVERRIDE from system 255 only (0 releases, 65535 ignores; 3 s timeout),
-  ArduPilot's pilot input, throttle slew and skid-steer mixer (`onwater.autopilot` forward
-  model), servo PWM -> propeller speed through the boat's calibration.
+  ArduPilot's pilot input, throttle slew (`MOT_SLEWRATE`, %/s) and skid-steer mixer
+  (`onwater.autopilot` forward model), servo PWM -> propeller speed through the calibration.
 - The plant: `sim.VesselPlant` with the actuator kernel, in an `Environment` (current).
-Test hooks: `operator_set_mode`, `silence(heartbeat_s=..., nav_s=...)`, `delay_nav(s, for_s)`.
+
+Two ways to run it:
+- lockstep (`LockstepWorld`, what the tests use): emulator, perception sender and companion share
+  one simulated clock (`onwater.clock.SteppedClock`) and an in-memory MAVLink byte pipe
+  (`memory_link_pair`); `world.advance(t)` runs the emulator to t. A deterministic simulation,
+  the same run whatever the load on the machine.
+- real time (`EmulatorProcess`): the emulator in a child process on a UDP port, paced by the wall
+  clock, for the CLI (a separate process).
+Test hooks, at a simulated time with `emu.at(t, name, *args)`: `operator_set_mode`,
+`silence(heartbeat_s, nav_s)`, `delay_nav(delay_s, for_s)`, `raw_mavlink(chunks)`.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 import os
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -29,11 +41,24 @@ from pymavlink import mavutil  # noqa: E402
 
 from usv_salvage.controller import HeadingSpeedController  # noqa: E402
 from usv_salvage.model import actuate_propeller  # noqa: E402
-from usv_salvage.onwater.autopilot import AutopilotConfig, pilot_steering_throttle, skid_steer_mix  # noqa: E402
-from usv_salvage.onwater.frames import Datum, body_to_ned_velocity, psi_to_compass  # noqa: E402
-from usv_salvage.params import ControllerGains, VesselParams  # noqa: E402
+from usv_salvage.onwater.autopilot import (  # noqa: E402
+    AutopilotConfig,
+    pilot_steering_throttle,
+    skid_steer_mix,
+)
+from usv_salvage.onwater.clock import SteppedClock  # noqa: E402
+from usv_salvage.onwater.feed import TargetFeed  # noqa: E402
+from usv_salvage.onwater.frames import (  # noqa: E402
+    Datum,
+    body_to_ned_velocity,
+    global_to_bow_bearing,
+    local_to_polar,
+    psi_to_compass,
+)
+from usv_salvage.params import ControllerGains  # noqa: E402
 from usv_salvage.sim import Environment, VesselPlant  # noqa: E402
 from usv_salvage.types import VesselState  # noqa: E402
+from usv_salvage.vessels import Vessel  # noqa: E402
 
 MAV = mavutil.mavlink
 GUIDED, MANUAL, HOLD = 15, 0, 4
@@ -41,6 +66,36 @@ STEP_S = 0.05
 # Rover's speed controller brakes hard when asked for zero speed; Table 1's speed gain (9) would
 # take ~20 s to stop paper-sim from 1.4 m/s, so the emulator's stand-in uses a stiffer one.
 GUIDED_GAINS = ControllerGains(k_vp=40.0, k_vi=0.08, k_vd=0.7, k_hp=5.0, k_hi=0.01, k_hd=1.0)
+
+
+class MemoryPort(mavutil.mavfile):
+    """One end of an in-memory byte pipe that pymavlink reads and writes like a serial port."""
+
+    def __init__(self, rx: bytearray, tx: bytearray, name: str, source_system: int, source_component: int):
+        self.rx, self.tx = rx, tx
+        super().__init__(None, name, source_system=source_system, source_component=source_component,
+                         input=False)
+
+    def recv(self, n=None):
+        n = len(self.rx) if n is None else min(n, len(self.rx))
+        out = bytes(self.rx[:n])
+        del self.rx[:n]
+        return out
+
+    def write(self, buf):
+        self.tx.extend(buf)
+        return len(buf)
+
+    def close(self):
+        pass
+
+
+def memory_link_pair() -> tuple[MemoryPort, MemoryPort]:
+    """(companion end as system 255, autopilot end as system 1 component 1)."""
+    a, b = bytearray(), bytearray()
+    return MemoryPort(a, b, "memory:companion", 255, MAV.MAV_COMP_ID_ONBOARD_COMPUTER), MemoryPort(
+        b, a, "memory:autopilot", 1, 1
+    )
 
 
 @dataclass
@@ -52,27 +107,29 @@ class EmulatorLog:
     mode: int
 
 
-class RoverEmulator(threading.Thread):
+class RoverEmulator:
+    """The autopilot and the boat, advanced in simulated time by `advance_to(t)`."""
+
     def __init__(
         self,
-        vessel: VesselParams,
+        vessel: Vessel,
+        conn,
         initial: VesselState | None = None,
         environment: Environment | None = None,
         datum: Datum | None = None,
-        time_scale: float = 10.0,
         autopilot: AutopilotConfig | None = None,
         gains: ControllerGains | None = None,
         speed_max_mps: float = 5.0,
         ekf_ready_s: float = 2.0,
-        slew_pct_per_s: float = 100.0,
+        slew_pct_per_s: float = 0.0,
+        params: dict[str, float] | None = None,
     ) -> None:
-        super().__init__(daemon=True)
         self.vessel = vessel
+        self.conn = conn
         self.plant = VesselPlant(vessel)
         self.p = vessel.as_array()
         self.env = environment or Environment()
         self.datum = datum or Datum(59.437, 24.7536)
-        self.scale = time_scale
         self.cfg = autopilot or AutopilotConfig()
         self.speed_max = speed_max_mps
         self.ekf_ready_s = ekf_ready_s
@@ -80,75 +137,81 @@ class RoverEmulator(threading.Thread):
         self.pid = HeadingSpeedController(vessel, gains or GUIDED_GAINS)
         self.x = (initial or VesselState()).as_array()
         self.n = [0.0, 0.0]
+        self.servo_us = (float(self.cfg.servo_trim_us), float(self.cfg.servo_trim_us))
         self.mode = MANUAL
         self.armed = False
-        self.conn = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
-        self.port = self.conn.port.getsockname()[1]
         self.intervals: dict[int, float] = {}
         self._next_send: dict[int, float] = {}
+        self._next_hb = 0.0
         self._guided: tuple[float, str, float, float] | None = None  # t, kind, speed, yaw|rate
         self._guided_hold_psi = 0.0
         self._rc: dict[int, tuple[float, int]] = {}
         self._thr_prev = 0.0
-        self._halt = threading.Event()
-        self._lock = threading.Lock()
-        self._m0 = time.monotonic()
+        self._events: list[tuple[float, int, str, tuple]] = []
+        self._seq = 0
         self.t = 0.0
+        self._steps = 0  # t = steps * STEP_S (no accumulated rounding)
         self.silent_hb_until = -1.0
         self.silent_nav_until = -1.0
         self.nav_delay_s = 0.0
         self.nav_delay_until = -1.0
-        self.history: list[EmulatorLog] = []
+        self.history: deque[EmulatorLog] = deque(maxlen=100_000)
         self.rc_received = 0
         self.guided_received = 0
-        self.rc_after: list[float] = []  # times of RC overrides received (for "never fights")
+        self.rc_times: list[float] = []  # when RC overrides arrived (sim time)
+        self.guided_times: list[float] = []
+        self.on_step = None  # callback(t_s, emulator) after each plant step
         self.params = {k: float(v) for k, v in self.cfg.expected_parameters().items()}
+        self.params.update(params or {})
 
-    # --- clock and hooks -----------------------------------------------------------------------
+    # --- hooks -----------------------------------------------------------------------------------
 
-    def now(self) -> float:
-        return (time.monotonic() - self._m0) * self.scale
+    def at(self, t_s: float, name: str, *args) -> None:
+        """Run hook `name(*args)` when the simulated time reaches t_s."""
+        self._seq += 1
+        heapq.heappush(self._events, (t_s, self._seq, name, args))
 
     def operator_set_mode(self, mode: int) -> None:
-        with self._lock:
-            self.mode = mode
+        self.mode = mode
         self._heartbeat()
 
     def silence(self, heartbeat_s: float = 0.0, nav_s: float = 0.0) -> None:
-        t = self.now()
-        self.silent_hb_until = t + heartbeat_s
-        self.silent_nav_until = t + nav_s
+        self.silent_hb_until = self.t + heartbeat_s
+        self.silent_nav_until = self.t + nav_s
 
     def delay_nav(self, delay_s: float, for_s: float) -> None:
         self.nav_delay_s = delay_s
-        self.nav_delay_until = self.now() + for_s
+        self.nav_delay_until = self.t + for_s
 
-    def stop(self) -> None:
-        self._halt.set()
-        self.join(timeout=5)
-        self.conn.close()
+    def call(self, fn, *args) -> None:
+        """Any callable, at a scheduled time (e.g. a datagram delivered to the feed)."""
+        fn(*args)
+
+    def raw_mavlink(self, chunks) -> None:
+        for data in chunks:
+            self.conn.write(data)
 
     def state(self) -> VesselState:
-        with self._lock:
-            return VesselState.from_array(self.x)
+        return VesselState.from_array(self.x)
 
-    # --- the loop --------------------------------------------------------------------------------
+    # --- simulated time ----------------------------------------------------------------------------
 
-    def run(self) -> None:
-        last_hb = -1.0
-        while not self._halt.is_set():
-            t = self.now()
-            self._receive(t)
-            while self.t + STEP_S <= t:
-                self._step(STEP_S)
-            if t - last_hb >= 1.0:
+    def advance_to(self, t_s: float) -> None:
+        while self.t + STEP_S <= t_s + 1e-9:
+            self._receive()
+            while self._events and self._events[0][0] <= self.t + 1e-9:
+                _t, _k, name, args = heapq.heappop(self._events)
+                getattr(self, name)(*args)
+            self._step(STEP_S)
+            if self.on_step is not None:
+                self.on_step(self.t, self)
+            if self.t >= self._next_hb - 1e-9:
                 self._heartbeat()
-                last_hb = t
-            self._streams(t)
-            time.sleep(0.001)
+                self._next_hb = self.t + 1.0
+            self._streams()
 
     def _heartbeat(self) -> None:
-        if self.now() < self.silent_hb_until:
+        if self.t < self.silent_hb_until:
             return
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
         self.conn.mav.heartbeat_send(
@@ -158,7 +221,8 @@ class RoverEmulator(threading.Thread):
     def _ekf_ready(self) -> bool:
         return self.t >= self.ekf_ready_s
 
-    def _receive(self, t: float) -> None:
+    def _receive(self) -> None:
+        t = self.t
         while True:
             try:
                 msg = self.conn.recv_match(blocking=False)
@@ -173,8 +237,8 @@ class RoverEmulator(threading.Thread):
                 self._set_position_target(msg, t)
             elif kind == "RC_CHANNELS_OVERRIDE" and msg.get_srcSystem() == 255:
                 self.rc_received += 1
-                self.rc_after.append(t)
-                for ch in (1, 2, 3, 4, 5, 6, 7, 8):
+                self.rc_times.append(t)
+                for ch in range(1, 9):
                     v = getattr(msg, f"chan{ch}_raw")
                     if v == 65535:
                         continue
@@ -199,9 +263,8 @@ class RoverEmulator(threading.Thread):
             if mode == GUIDED and not self._ekf_ready():
                 self._ack(c, MAV.MAV_RESULT_FAILED)
                 return
-            with self._lock:
-                self.mode = mode
-                self._guided = None
+            self.mode = mode
+            self._guided = None
             self._ack(c, MAV.MAV_RESULT_ACCEPTED)
             self._heartbeat()
         elif c == MAV.MAV_CMD_COMPONENT_ARM_DISARM:
@@ -219,6 +282,7 @@ class RoverEmulator(threading.Thread):
         if self.mode != GUIDED:
             return
         self.guided_received += 1
+        self.guided_times.append(t)
         m = msg.type_mask
         vel_ignore, acc_ignore = bool(m & 0x38), bool(m & 0x1C0)
         yaw_ignore, rate_ignore = bool(m & 0x400), bool(m & 0x800)
@@ -228,30 +292,35 @@ class RoverEmulator(threading.Thread):
         if not yaw_ignore and rate_ignore:
             self._guided = (t, "heading", speed, msg.yaw)
         elif yaw_ignore and not rate_ignore:
-            with self._lock:
-                self._guided_hold_psi = float(self.x[2])
+            self._guided_hold_psi = float(self.x[2])
             self._guided = (t, "rate", speed, msg.yaw_rate)
 
-    def _streams(self, t: float) -> None:
+    def _streams(self) -> None:
+        t = self.t
         for msg_id, interval in self.intervals.items():
-            if interval <= 0 or t < self._next_send.get(msg_id, 0.0):
+            if interval <= 0 or t < self._next_send.get(msg_id, 0.0) - 1e-9:
                 continue
             self._next_send[msg_id] = t + interval
             if msg_id == MAV.MAVLINK_MSG_ID_EKF_STATUS_REPORT:
                 flags = 0x3F if self._ekf_ready() else 0x80 | 0x01
                 self.conn.mav.ekf_status_report_send(flags, 0.1, 0.1, 0.1, 0.1, 0.1)
                 continue
+            if msg_id == MAV.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW:
+                pwm = [0] * 16
+                pwm[self.cfg.left_servo - 1] = int(self.servo_us[0])
+                pwm[self.cfg.right_servo - 1] = int(self.servo_us[1])
+                self.conn.mav.servo_output_raw_send(int(t * 1e6), 0, *pwm)
+                continue
             if t < self.silent_nav_until:
                 continue
             delay = self.nav_delay_s if t < self.nav_delay_until else 0.0
-            with self._lock:
-                hist = self.history
-                if delay > 0 and hist:
-                    idx = max(0, len(hist) - 1 - int(delay / STEP_S))
-                    ts, st = hist[idx].t_s, hist[idx].state
-                else:
-                    ts, st = self.t, VesselState.from_array(self.x)
-            ms = int(ts * 1000)
+            hist = self.history
+            if delay > 0 and hist:
+                idx = max(0, len(hist) - 1 - int(round(delay / STEP_S)))
+                ts, st = hist[idx].t_s, hist[idx].state
+            else:
+                ts, st = self.t, VesselState.from_array(self.x)
+            ms = int(round(ts * 1000))
             vn, ve = body_to_ned_velocity(st.u_mps, st.v_mps, st.psi_rad)
             if msg_id == MAV.MAVLINK_MSG_ID_ATTITUDE:
                 yaw = math.remainder(psi_to_compass(st.psi_rad), 2 * math.pi)
@@ -260,56 +329,47 @@ class RoverEmulator(threading.Thread):
                 lat, lon = self.datum.to_geodetic(st.x_m, st.y_m)
                 hdg = int(math.degrees(psi_to_compass(st.psi_rad)) * 100) % 36000
                 self.conn.mav.global_position_int_send(
-                    ms,
-                    int(round(lat * 1e7)),
-                    int(round(lon * 1e7)),
-                    0,
-                    0,
-                    int(round(vn * 100)),
-                    int(round(ve * 100)),
-                    0,
-                    hdg,
+                    ms, int(round(lat * 1e7)), int(round(lon * 1e7)), 0, 0,
+                    int(round(vn * 100)), int(round(ve * 100)), 0, hdg,
                 )
             elif msg_id == MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
                 self.conn.mav.local_position_ned_send(ms, st.y_m, st.x_m, 0.0, vn, ve, 0.0)
 
-    def _step(self, dt: float) -> None:
-        with self._lock:
-            t = self.t
-            cmd = (0.0, 0.0)
-            if self.armed and self.mode == GUIDED and self._guided is not None and t - self._guided[0] <= 3.0:
-                _t0, kind, speed, value = self._guided
-                psi_d = (math.pi / 2 - value) if kind == "heading" else self._guided_hold_psi
-                out = self.pid.step(speed, psi_d, float(self.x[3]), float(self.x[2]), dt)
-                cmd = (out.n_left_rps, out.n_right_rps)
-            elif self.armed and self.mode == GUIDED:
-                self.pid.reset()
-            elif self.armed and self.mode == MANUAL:
-                steer = self._rc_value(self.cfg.steering_channel, t)
-                thr = self._rc_value(self.cfg.throttle_channel, t)
-                steering, throttle = pilot_steering_throttle(steer, thr, self.cfg)
+    def _step(self, dt: float) -> None:  # dt = STEP_S
+        t = self.t
+        cmd = (0.0, 0.0)
+        trim = float(self.cfg.servo_trim_us)
+        self.servo_us = (trim, trim)
+        if self.armed and self.mode == GUIDED and self._guided is not None and t - self._guided[0] <= 3.0:
+            _t0, kind, speed, value = self._guided
+            psi_d = (math.pi / 2 - value) if kind == "heading" else self._guided_hold_psi
+            out = self.pid.step(speed, psi_d, float(self.x[3]), float(self.x[2]), dt)
+            cmd = (out.n_left_rps, out.n_right_rps)
+        elif self.armed and self.mode == GUIDED:
+            self.pid.reset()
+        elif self.armed and self.mode == MANUAL:
+            steer = self._rc_value(self.cfg.steering_channel, t)
+            thr = self._rc_value(self.cfg.throttle_channel, t)
+            steering, throttle = pilot_steering_throttle(steer, thr, self.cfg)
+            limited = throttle
+            if self.slew > 0:
                 limit = self.slew * dt
                 limited = min(max(throttle, self._thr_prev - limit), self._thr_prev + limit)
-                if (throttle < 0) != (limited < 0) and self.cfg.pilot_steer_type in (0, 2):
-                    steering = -steering
-                self._thr_prev = limited
-                m_l, m_r = skid_steer_mix(steering, limited)
-                n_max = self.vessel.n_max_rps
-                cmd = (
-                    self.cfg.n_for_servo_pwm(
-                        self.cfg.servo_pwm_for_motor(m_l, self.cfg.left_reversed), n_max
-                    ),
-                    self.cfg.n_for_servo_pwm(
-                        self.cfg.servo_pwm_for_motor(m_r, self.cfg.right_reversed), n_max
-                    ),
-                )
-            self.n[0] = actuate_propeller(cmd[0], self.n[0], self.p, dt)
-            self.n[1] = actuate_propeller(cmd[1], self.n[1], self.p, dt)
-            self.x = self.plant.advance(self.x, self.n[0], self.n[1], dt, self.env, self.p)
-            self.t = t + dt
-            self.history.append(
-                EmulatorLog(self.t, VesselState.from_array(self.x), self.n[0], self.n[1], self.mode)
-            )
+            if (throttle < 0) != (limited < 0) and self.cfg.pilot_steer_type in (0, 2):
+                steering = -steering
+            self._thr_prev = limited
+            m_l, m_r = skid_steer_mix(steering, limited)
+            cfg, n_max = self.cfg, self.vessel.n_max_rps
+            self.servo_us = (cfg.servo_pwm_for_motor(m_l, cfg.left_reversed),
+                             cfg.servo_pwm_for_motor(m_r, cfg.right_reversed))
+            cmd = (cfg.n_for_servo_pwm(self.servo_us[0], n_max), cfg.n_for_servo_pwm(self.servo_us[1], n_max))
+        self.n[0] = actuate_propeller(cmd[0], self.n[0], self.p, dt)
+        self.n[1] = actuate_propeller(cmd[1], self.n[1], self.p, dt)
+        self.x = self.plant.advance(self.x, self.n[0], self.n[1], dt, self.env, self.p)
+        self._steps += 1
+        self.t = self._steps * STEP_S
+        state = VesselState.from_array(self.x)
+        self.history.append(EmulatorLog(self.t, state, self.n[0], self.n[1], self.mode))
 
     def _rc_value(self, ch: int, t: float) -> int:
         v = self._rc.get(ch)
@@ -318,68 +378,139 @@ class RoverEmulator(threading.Thread):
         return v[1]
 
 
-def _child(conn, feed_port, target, sender_period_s, form, kw) -> None:
+class QueueTargetFeed(TargetFeed):
+    """A `TargetFeed` whose datagrams arrive through `deliver(bytes)` (the UDP feed's parsing path
+    without a socket), for the lockstep tests."""
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.queue: deque[bytes] = deque()
+
+    def deliver(self, data: bytes) -> None:
+        self.queue.append(bytes(data))
+
+    def poll(self, now_unix_s: float) -> int:
+        n = 0
+        while self.queue:
+            self.submit(self.queue.popleft(), now_unix_s)
+            n += 1
+        return n
+
+
+def target_datagram(pose, target_xy, time_s: float, form: str = "polar", datum: Datum | None = None) -> bytes:
+    """What a camera on the boat would send: bearing clockwise from the bow and range from the true
+    pose (x, y, psi), or the target's lat/lon."""
+    import json
+
+    x, y, psi = pose
+    xt, yt = target_xy
+    if form == "polar":
+        b, r = local_to_polar(x, y, xt, yt)
+        obj = {"time_s": time_s, "bearing_deg": math.degrees(global_to_bow_bearing(b, psi)), "range_m": r}
+    else:
+        lat, lon = datum.to_geodetic(xt, yt)
+        obj = {"time_s": time_s, "lat_deg": lat, "lon_deg": lon}
+    return json.dumps(obj).encode()
+
+
+class LockstepWorld:
+    """Emulator + simulated perception + the clock the companion runs on (see the module docstring).
+
+    `target` is a `sim.TargetMotion` (or anything with `position(t)`); the perception sends one
+    datagram every `sender_period_s` of simulated time, stamped with the clock's Unix time."""
+
+    def __init__(self, vessel: Vessel, target=None, sender_period_s: float = 0.1, form: str = "polar",
+                 feed: QueueTargetFeed | None = None, **emulator_kw) -> None:
+        self.companion_port, port = memory_link_pair()
+        self.emu = RoverEmulator(vessel, port, **emulator_kw)
+        self.clock = SteppedClock(self.advance)
+        self.feed = feed if feed is not None else QueueTargetFeed()
+        self.target = target
+        self.form = form
+        self.sender_period_s = sender_period_s
+        self._next_send = 0.0
+        self.sent = 0
+        self.emu.on_step = self._perceive
+
+    def advance(self, t_s: float) -> None:
+        self.emu.advance_to(t_s)
+
+    def _perceive(self, t: float, emu: RoverEmulator) -> None:
+        if self.target is None or t < self._next_send - 1e-9:
+            return
+        self._next_send = t + self.sender_period_s
+        s = emu.state()
+        self.feed.deliver(target_datagram((s.x_m, s.y_m, s.psi_rad), self.target.position(t),
+                                          self.clock.epoch_unix_s + t, self.form, emu.datum))
+        self.sent += 1
+
+    def track(self):
+        """[(t, x, y, psi, xt, yt)] ground truth, every emulator step."""
+        return [(h.t_s, h.state.x_m, h.state.y_m, h.state.psi_rad, *self.target.position(h.t_s))
+                for h in self.emu.history]
+
+
+# --- real time, in a child process (for the CLI) ---------------------------------------------------
+
+
+def _child(conn, feed_port, target, sender_period_s, form, time_scale, kw) -> None:
     from onwater_harness import PerceptionSender
 
-    emu = RoverEmulator(**kw)
-    conn.send(emu.port)
+    udp = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
+    emu = RoverEmulator(kw.pop("vessel"), udp, **kw)
+    conn.send(udp.port.getsockname()[1])
+    lock = threading.Lock()
+    halt = threading.Event()
 
     def pose():
-        s = emu.state()
+        with lock:
+            s = emu.state()
         return s.x_m, s.y_m, s.psi_rad
 
-    sender = PerceptionSender(
-        feed_port, pose, lambda: target.position(emu.t), sender_period_s, form=form, datum=emu.datum
-    )
-    emu.start()
+    def pace():
+        m0 = time.monotonic()
+        while not halt.is_set():
+            with lock:
+                emu.advance_to((time.monotonic() - m0) * time_scale)
+            time.sleep(0.002)
+
+    sender = PerceptionSender(feed_port, pose, lambda: target.position(emu.t), sender_period_s,
+                              form=form, datum=emu.datum)
+    pacer = threading.Thread(target=pace, daemon=True)
+    pacer.start()
     sender.start()
     while True:
         name, args = conn.recv()
         if name == "stop":
             sender.stop()
-            emu.stop()
-            track = [
-                (h.t_s, h.state.x_m, h.state.y_m, h.state.psi_rad, h.n_left_rps, h.n_right_rps, h.mode)
-                for h in emu.history[::2]
-            ]
-            conn.send(
-                {
-                    "track": track,
-                    "rc_received": emu.rc_received,
-                    "guided_received": emu.guided_received,
-                    "rc_after": emu.rc_after,
-                    "sent": sender.sent,
-                    "mode": emu.mode,
-                }
-            )
+            halt.set()
+            pacer.join(timeout=5)
+            udp.close()
+            conn.send({"rc_received": emu.rc_received, "guided_received": emu.guided_received,
+                       "sent": sender.sent, "mode": emu.mode})
             return
-        if name == "t":
-            conn.send(emu.t)
-        elif name == "mode":
-            conn.send((emu.mode, emu.armed))
-        elif name == "datagrams":
-            sender.extra.extend(args[0])
-            conn.send(None)
-        elif name == "raw_mavlink":
-            for data in args[0]:
-                emu.conn.write(data)
-            conn.send(None)
-        else:
-            getattr(emu, name)(*args)
-            conn.send(None)
+        with lock:
+            if name == "t":
+                conn.send(emu.t)
+            elif name == "mode":
+                conn.send((emu.mode, emu.armed))
+            else:
+                getattr(emu, name)(*args)
+                conn.send(None)
 
 
 class EmulatorProcess:
-    """The emulator and the perception sender in a child process (as an autopilot would be: the
-    companion's loop then does not share an interpreter lock with the plant)."""
+    """The emulator and a UDP perception sender in a child process, paced by the wall clock times
+    `time_scale` (as an autopilot would be: a separate process the CLI talks to over UDP)."""
 
-    def __init__(self, feed_port: int, target, sender_period_s: float, form: str = "polar", **kw) -> None:
+    def __init__(self, feed_port: int, target, sender_period_s: float, form: str = "polar",
+                 time_scale: float = 1.0, **kw) -> None:
         import multiprocessing as mp
 
         ctx = mp.get_context("fork")
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(
-            target=_child, args=(child, feed_port, target, sender_period_s, form, kw), daemon=True
+            target=_child, args=(child, feed_port, target, sender_period_s, form, time_scale, kw), daemon=True
         )
         self.proc.start()
         self.port = self.conn.recv()

@@ -1,195 +1,177 @@
-"""End to end without a boat: the companion over MAVLink (UDP loopback) against the Rover
-emulator running the package's plant, a drifting target sent by a simulated perception over the
-UDP feed. Both output modes; the failsafes; malformed MAVLink and UDP data; replay."""
+"""End to end without a boat: the companion over MAVLink against the Rover emulator running the
+package's plant, a drifting target sent by a simulated perception as bearing and range.
+
+Every test but the CLI one runs in lockstep (`onwater_emulator.LockstepWorld`): companion,
+emulator and perception on one simulated clock and an in-memory MAVLink pipe, so each run is the
+same whatever the load on the machine, and the assertions are about behaviour (every period runs,
+what was commanded, what was received), never about wall time."""
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
 
-from onwater_emulator import HOLD, MANUAL, EmulatorProcess
+from onwater_emulator import HOLD, MANUAL, EmulatorProcess, LockstepWorld
 from onwater_harness import capture_figures
-from usv_salvage.onwater import Companion, CompanionSettings, UdpTargetFeed, load_companion_boat, replay_log
+from usv_salvage.onwater import Companion, CompanionSettings, load_companion_boat, replay_log
+from usv_salvage.onwater.clock import SteppedClock
 from usv_salvage.sim import Environment, TargetMotion
 from usv_salvage.types import VesselState
 
-SCALE = 5.0
 BOAT = load_companion_boat("paper-sim")
 CURRENT = Environment.from_current(0.2, math.pi / 4)
 TARGET = TargetMotion(30.0, 12.0, CURRENT.current_x_mps, CURRENT.current_y_mps)
+PERIOD_S = 0.1
 
 
 class Mission:
-    """Emulator + perception sender (child process) and the companion (a thread here)."""
+    """A lockstep world and the companion on its clock; `cycles` = [(inputs, outputs)]."""
 
-    def __init__(
-        self,
-        output: str,
-        tmp_path,
-        arm: bool = True,
-        form: str = "polar",
-        log: bool = True,
-        settings: CompanionSettings | None = None,
-    ):
-        self.feed = UdpTargetFeed("udp:127.0.0.1:0")
-        self.log = tmp_path / f"{output}.mcap" if log else None
+    def __init__(self, output, tmp_path=None, boat=BOAT, arm=True, form="polar", settings=None, target=TARGET,
+                 environment=CURRENT, **emulator_kw):
+        self.world = LockstepWorld(boat.vessel, target, form=form, initial=VesselState(),
+                                   environment=environment, autopilot=boat.autopilot, **emulator_kw)
+        self.emu = self.world.emu
+        self.log = None if tmp_path is None else tmp_path / f"{output}.mcap"
         self.cycles = []
-        self.emu = EmulatorProcess(
-            self.feed.port,
-            TARGET,
-            0.1 / SCALE,
-            form=form,
-            vessel=BOAT.vessel,
-            initial=VesselState(),
-            environment=CURRENT,
-            time_scale=SCALE,
-        )
         self.comp = Companion(
-            f"udpout:127.0.0.1:{self.emu.port}",
-            BOAT,
-            self.feed,
+            self.world.companion_port, boat, self.world.feed,
             settings or CompanionSettings(output=output, arm=arm),
-            log_path=self.log,
-            time_scale=SCALE,
-            on_cycle=lambda i, o: self.cycles.append((i, o)),
+            log_path=self.log, clock=self.world.clock, on_cycle=lambda i, o: self.cycles.append((i, o)),
         )
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.summary = None
-        self.comp.warm_up()
 
-    def _run(self):
-        self.summary = self.comp.run(self.duration)
-
-    def start(self, duration_s: float):
-        self.duration = duration_s
-        self.thread.start()
-
-    def wait(self):
-        self.thread.join(timeout=self.duration / SCALE + 30)
-        self.result = self.emu.stop()
-        assert self.summary is not None, "the companion did not finish"
-
-    def run(self, duration_s: float):
-        self.start(duration_s)
-        self.wait()
+    def run(self, duration_s):
+        self.summary = self.comp.run(duration_s)
         return self.summary
 
-    def wait_until(self, predicate, timeout_sim_s: float) -> bool:
-        end = time.monotonic() + timeout_sim_s / SCALE
-        while time.monotonic() < end:
-            if predicate():
-                return True
-            time.sleep(0.005)
-        return False
+    def outputs_between(self, t0, t1):
+        return [o for i, o in self.cycles if t0 <= i.t_s < t1]
 
-    def engaged(self) -> bool:
-        return any(o.state == "active" for _i, o in self.cycles[-3:])
+    def first(self, predicate):
+        return next((i.t_s for i, o in self.cycles if predicate(i, o)), None)
 
-    def track(self):
-        return [(t, x, y, psi, *TARGET.position(t)) for t, x, y, psi, *_rest in self.result["track"]]
+
+def every_period_commanded(times, t0, t1, period=PERIOD_S):
+    """Each period in [t0, t1) has at least one command received by the emulator."""
+    first, last = int(round(t0 / period)), int(round(t1 / period))
+    bins = {int(math.floor(t / period + 1e-6)) for t in times}
+    return bins >= set(range(first, last))
 
 
 @pytest.mark.parametrize("output", ["guided", "thrust"])
 def test_capture_of_a_drifting_target_through_mavlink(output, tmp_path):
     m = Mission(output, tmp_path)
     summary = m.run(150.0)
-    fig = capture_figures(m.track(), BOAT.salvage.workspace_radius_m)
-    print(
-        f"\n{output}: first capture {fig.first_capture_s} s, final distance {fig.final_distance_m:.2f} m, "
-        f"{summary.cycles} periods, {summary.missed_deadlines} missed deadlines, "
-        f"max work {summary.max_work_s * 1000:.1f} ms"
-    )
+    fig = capture_figures(m.world.track(), BOAT.salvage.workspace_radius_m)
+    print(f"\n{output}: first capture {fig.first_capture_s} s, final distance {fig.final_distance_m:.2f} m, "
+          f"{summary.cycles} periods")
     assert fig.first_capture_s is not None and fig.captured_at_end
     assert fig.final_distance_m < BOAT.salvage.workspace_radius_m
-    states = {o.state for _i, o in m.cycles}
-    assert "active" in states and "released" not in states
-    sent = m.result["guided_received" if output == "guided" else "rc_received"]
-    assert sent > 0.8 * summary.cycles * 0.5
+    # every period ran, on time (simulated clock), and each engaged one reached the autopilot
+    assert summary.cycles == 1500 and summary.missed_deadlines == 0
+    engaged = m.first(lambda i, o: o.state == "active")
+    assert engaged is not None and engaged < 10.0
+    assert {o.state for o in m.outputs_between(engaged, 150.0)} == {"active"}
+    times = m.emu.guided_times if output == "guided" else m.emu.rc_times
+    assert every_period_commanded(times, engaged + PERIOD_S, 150.0)
     # replay reproduces every recorded output (commands, phase, diagnostics) exactly
     report, result = replay_log(m.log)
     assert report.identical, report.first_mismatch
     assert report.cycles == summary.cycles and report.controller_cycles > 0
-    assert "holding" in report.phases
-    assert len(result) > 0
+    assert "holding" in report.phases and len(result) > 0
 
 
-def _reasons(m, since_t=-1.0):
-    return [o.reason for i, o in m.cycles if i.t_s >= since_t]
+def test_the_target_given_by_latitude_longitude():
+    m = Mission("guided", form="geo")
+    m.run(150.0)
+    fig = capture_figures(m.world.track(), BOAT.salvage.workspace_radius_m)
+    assert fig.first_capture_s is not None and fig.captured_at_end
+    assert m.comp.feed.accepted > 1000
+
+
+def test_the_run_is_deterministic():
+    """Two lockstep runs give the same commands, bit for bit: what the tests assert does not depend
+    on the machine's load."""
+    runs = []
+    for _ in range(2):
+        m = Mission("thrust")
+        m.run(30.0)
+        runs.append([json.dumps(o.to_dict(), sort_keys=True) for _i, o in m.cycles])
+    assert runs[0] == runs[1]
 
 
 def test_failsafes_and_operator_takeover_on_the_emulator(tmp_path):
     """Heartbeat lost -> stop; navigation stale by its time stamps while still arriving -> stop;
     both recover; the operator's mode change -> released, and nothing is sent after it."""
     m = Mission("guided", tmp_path)
-    m.start(120.0)
-    assert m.wait_until(m.engaged, 60.0)
-    m.emu.call("silence", 3.0, 0.0)
-    assert m.wait_until(lambda: any("heartbeat" in r for r in _reasons(m)), 10.0)
-    assert m.wait_until(lambda: _reasons(m)[-1] in ("",) or "lost" not in _reasons(m)[-1], 20.0)
-    m.emu.call("delay_nav", 1.0, 3.0)  # messages keep arriving, measured 1 s ago
-    assert m.wait_until(lambda: any("navigation stale" in r for r in _reasons(m)), 10.0)
-    stops = [
-        o.command.kind
-        for _i, o in m.cycles
-        if o.state == "active"
-        and ("navigation stale" in o.reason or "no autopilot heartbeat for" in o.reason)
-    ]
-    assert stops and set(stops) == {"guided_stop"}
-    assert m.wait_until(lambda: m.cycles[-1][1].control is not None, 20.0)  # recovered
-    m.emu.call("operator_set_mode", HOLD)
-    assert m.wait_until(lambda: m.cycles[-1][1].state == "released", 5.0)
-    n_before = len(m.cycles)
-    time.sleep(2.0 / SCALE * 5)
-    m.comp.stop("test done")
-    m.wait()
-    after = [o for _i, o in m.cycles[n_before:]]
-    assert after and all(o.state == "released" and o.command.kind == "none" and not o.requests for o in after)
-    assert m.result["mode"] == HOLD  # the companion never took the mode back
+    m.emu.at(40.0, "silence", 3.0, 0.0)
+    m.emu.at(60.0, "delay_nav", 1.0, 3.0)  # messages keep arriving, measured 1 s ago
+    m.emu.at(80.0, "operator_set_mode", HOLD)
+    m.run(100.0)
+    by_reason = [(i.t_s, o) for i, o in m.cycles]
+    hb = [(t, o) for t, o in by_reason if o.reason.startswith("no autopilot heartbeat for")]
+    stale = [(t, o) for t, o in by_reason if o.reason.startswith("navigation stale")]
+    # the heartbeats (1 Hz) stop at 40 s: the failsafe starts once the last one is 1.5 s old, and
+    # ends when they are back at 43 s
+    assert hb and 40.5 < hb[0][0] < 41.6 and 42.0 < hb[-1][0] < 43.2
+    # a jump of the link's delay shows for TimeSync's window (1 s); a delay that stays is taken as
+    # the new clock offset (a constant latency is not observable without a shared clock)
+    assert stale and 60.0 < stale[0][0] < 60.7 and stale[-1][0] - stale[0][0] >= 0.8
+    assert {o.command.kind for _t, o in hb + stale} == {"guided_stop"}
+    recovered = [o for t, o in by_reason if 65.0 <= t < 80.0]
+    assert all(o.state == "active" and o.control is not None for o in recovered)
+    released_at = m.first(lambda i, o: o.state == "released")
+    assert released_at is not None and 80.0 <= released_at <= 80.2
+    after = m.outputs_between(released_at, 100.0)
+    assert all(o.state == "released" and o.command.kind == "none" and not o.requests for o in after)
+    assert not [t for t in m.emu.guided_times if t > released_at + PERIOD_S]
+    assert m.emu.mode == HOLD  # the companion never took the mode back
     events = [e for _t, e in m.summary.events]
     assert any(e.startswith("failsafe: no autopilot heartbeat") for e in events)
     assert any(e.startswith("failsafe: navigation stale") for e in events)
-    assert any(e == "released: mode changed to HOLD" for e in events)
+    assert "released: mode changed to HOLD" in events
     report, _ = replay_log(m.log)
     assert report.identical, report.first_mismatch
 
 
-def test_thrust_takeover_releases_the_rc_overrides(tmp_path):
-    m = Mission("thrust", tmp_path, log=False)
-    m.start(60.0)
-    assert m.wait_until(m.engaged, 60.0)
-    assert m.wait_until(lambda: len(m.cycles) > 50, 20.0)
-    m.emu.call("operator_set_mode", HOLD)
-    assert m.wait_until(lambda: sum(o.state == "released" for _i, o in m.cycles) >= 10, 10.0)
-    m.comp.stop("test done")
-    m.wait()
-    kinds = [o.command.kind for _i, o in m.cycles if o.state == "released"]
-    assert kinds[:3] == ["rc_release"] * 3 and set(kinds[3:]) <= {"none"}
+def test_thrust_takeover_releases_the_rc_overrides():
+    m = Mission("thrust")
+    m.emu.at(30.0, "operator_set_mode", HOLD)
+    m.run(40.0)
+    released_at = m.first(lambda i, o: o.state == "released")
+    kinds = [o.command.kind for o in m.outputs_between(released_at, 40.0)]
+    assert kinds[:3] == ["rc_release"] * 3 and set(kinds[3:]) == {"none"}
+    # the emulator got the three releases and no override after them
+    late = [t for t in m.emu.rc_times if t > released_at + 3 * PERIOD_S + 1e-9]
+    assert not late
+    assert not m.emu._rc and m.emu.mode == HOLD
 
 
-def test_malformed_mavlink_and_udp_do_not_break_the_period(tmp_path):
+def test_malformed_mavlink_and_udp_do_not_break_the_period():
+    """Garbage on the MAVLink link and on the target feed for 10 s: every period still runs and
+    commands the autopilot, every bad item is counted under its reason, nothing raises."""
     from pymavlink.dialects.v20 import ardupilotmega as apm
 
-    m = Mission("thrust", tmp_path, log=False)
-    m.start(60.0)
-    assert m.wait_until(m.engaged, 60.0)
+    m = Mission("thrust")
     enc = apm.MAVLink(None, srcSystem=1, srcComponent=1)
-    good = enc.attitude_encode(1, 0, 0, float("nan"), 0, 0, float("inf")).pack(enc)
-    bad_crc = bytearray(good)
+    nan_attitude = enc.attitude_encode(1, 0, 0, float("nan"), 0, 0, float("inf")).pack(enc)
+    bad_crc = bytearray(nan_attitude)
     bad_crc[-1] ^= 0xFF
     absurd = enc.global_position_int_encode(1, 2_000_000_000, 0, 0, 0, 0, 0, 0, 0).pack(enc)
     raw = [
         b"\xfd\x09garbage\x00\xff" * 20,
         bytes(bad_crc),
-        good,
+        nan_attitude,
         absurd,
         bytes(range(256)) * 4,
         enc.heartbeat_encode(6, 8, 0, 0, 0).pack(enc),
     ]
+    epoch = m.world.clock.epoch_unix_s
     datagrams = [
         b"\x00\xff",
         b"{]",
@@ -198,93 +180,136 @@ def test_malformed_mavlink_and_udp_do_not_break_the_period(tmp_path):
         b'{"time_s": 1e308, "range_m": 1, "bearing_deg": 1}',
         b'{"time_s": "x"}',
         b"9" * 6000,
-        json_bytes({"time_s": time.time(), "bearing_deg": 1e9, "range_m": 5}),
     ]
-    n0 = len(m.cycles)
-    for _ in range(20):
-        m.emu.call("raw_mavlink", raw)
-        m.emu.call("datagrams", datagrams)
-        time.sleep(0.5 / SCALE)
-    n1 = len(m.cycles)
-    m.comp.stop("test done")
-    m.wait()
-    s = m.summary
-    ran = n1 - n0
-    assert ran >= 0.8 * (20 * 0.5 / SCALE) * SCALE / 0.1 * 0.9
-    assert s.missed_deadlines <= 0.1 * s.cycles, (s.missed_deadlines, s.cycles)
-    assert s.link_errors.get("bad_data", 0) > 0
-    assert (
-        s.nav_rejected.get("attitude_not_finite", 0) > 0
-        and s.nav_rejected.get("global_position_out_of_range", 0) > 0
+    t0, t1 = 30.0, 40.0
+    n_bursts = 20
+    for k in range(n_bursts):
+        t = t0 + 0.5 * k
+        out_of_range = json.dumps({"time_s": epoch + t, "bearing_deg": 1e9, "range_m": 5}).encode()
+        m.emu.at(t, "raw_mavlink", raw)
+        for d in [*datagrams, out_of_range]:
+            m.emu.at(t, "call", m.world.feed.deliver, d)
+    s = m.run(50.0)
+    assert s.cycles == 500 and s.missed_deadlines == 0
+    during = m.outputs_between(t0, t1 + 1.0)
+    assert len(during) == 110 and all(o.state == "active" and o.command.kind == "rc" for o in during)
+    assert every_period_commanded(m.emu.rc_times, t0, t1 + 1.0)
+    assert s.link_errors.get("bad_data", 0) >= n_bursts
+    assert s.nav_rejected.get("attitude_not_finite", 0) >= n_bursts // 2
+    assert s.nav_rejected.get("global_position_out_of_range", 0) >= n_bursts // 2
+    feed = s.feed
+    for reason in ("not_json", "not_object", "bad_time", "too_large", "out_of_range", "from_future"):
+        assert feed.get(f"rejected_{reason}", 0) >= n_bursts, (reason, feed)
+    assert sum(v for k, v in feed.items() if k.startswith("rejected_")) >= n_bursts * (len(datagrams) + 1)
+    assert not any(k.startswith("cycle_") or k.startswith("handle_") for k in s.link_errors), s.link_errors
+
+
+def test_a_slow_period_is_counted_and_the_loop_resumes_at_the_next_slot():
+    """The deadline logic on simulated time: periods whose work overruns are counted as missed,
+    the lateness is measured, and the loop goes on at the next slot of the grid (no burst of
+    catch-up periods)."""
+    m = Mission("thrust")
+    clock: SteppedClock = m.world.clock
+    slow = {100: 0.25, 200: 0.05, 300: 0.35}
+
+    def on_cycle(i, o):
+        m.cycles.append((i, o))
+        extra = slow.get(len(m.cycles) - 1)
+        if extra:
+            clock.spend(extra)
+
+    m.comp.on_cycle = on_cycle
+    s = m.run(40.0)
+    assert s.missed_deadlines == 2  # 0.05 s of work fits in the 0.1 s period
+    assert s.max_lateness_s == pytest.approx(0.35 - 0.1, abs=1e-9)
+    t = [i.t_s for i, _o in m.cycles]
+    gaps = [round(b - a, 6) for a, b in zip(t, t[1:], strict=False)]
+    assert gaps[100] == pytest.approx(0.3) and gaps[300] == pytest.approx(0.4)
+    assert all(g == pytest.approx(0.1) for k, g in enumerate(gaps) if k not in (100, 300))
+    assert s.cycles == 400 - 2 - 3
+
+
+def test_a_mismatched_autopilot_parameter_is_reported():
+    m = Mission("thrust", slew_pct_per_s=100.0, params={"MOT_SLEWRATE": 100.0})
+    s = m.run(20.0)
+    assert s.parameter_mismatches == {"MOT_SLEWRATE": (100.0, 0.0)}
+    assert any("MOT_SLEWRATE = 100" in e for _t, e in s.events)
+
+
+def test_a_boat_directory_with_its_own_thrust_calibration(tmp_path):
+    """--boat DIR: a boat.toml (here the small-boat preset's vessel and gains) with an [autopilot]
+    section; the emulator's ESCs use the same calibration, and the capture works through it."""
+    import dataclasses
+
+    from usv_salvage.boat import load_boat
+
+    cfg = load_boat("small-boat")
+    sections = {"autopilot": {"pwm_range_us": 400.0, "servo_min_us": 1100, "servo_max_us": 1900}}
+    boat_dir = tmp_path / "my-boat"
+    dataclasses.replace(cfg, sections=sections).write(boat_dir)
+    boat = load_companion_boat(boat_dir)
+    assert boat.autopilot.pwm_range_us == 400.0 and boat.vessel.kind == "general"
+    target = TargetMotion(12.0, 6.0, 0.03, 0.03)
+    m = Mission("thrust", boat=boat, target=target, environment=Environment.from_current(0.05, math.pi / 4))
+    m.run(150.0)
+    fig = capture_figures(m.world.track(), boat.salvage.workspace_radius_m)
+    print(f"\nsmall-boat via boat.toml: first capture {fig.first_capture_s} s, "
+          f"final distance {fig.final_distance_m:.2f} m")
+    assert fig.first_capture_s is not None and fig.captured_at_end
+
+
+def test_cli_rejects_a_bad_autopilot_section_naming_the_field(tmp_path):
+    boat_dir = tmp_path / "bad"
+    boat_dir.mkdir()
+    text = (load_boat_text("paper-sim") + "\n[autopilot]\npwm_range_us = -5\n")
+    (boat_dir / "boat.toml").write_text(text)
+    r = subprocess.run(
+        [sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect", "udpout:127.0.0.1:9", "--boat",
+         str(boat_dir), "--target", "udp:127.0.0.1:0"],
+        capture_output=True, text=True, timeout=120,
     )
-    assert sum(v for k, v in s.feed.items() if k.startswith("rejected_")) >= 20 * len(datagrams) * 0.9
-    assert all(o.state == "active" for _i, o in m.cycles[n0:n1])
+    assert r.returncode == 2 and "autopilot.pwm_range_us" in r.stderr and "Traceback" not in r.stderr
 
 
-def json_bytes(obj) -> bytes:
-    import json
+def load_boat_text(name: str) -> str:
+    from usv_salvage.boat import boats_dir
 
-    return json.dumps(obj).encode()
+    return (boats_dir() / f"{name}.toml").read_text()
 
 
 def test_cli_sigterm_releases_and_exits_cleanly(tmp_path):
-    import json
+    """The CLI as a separate process against the emulator paced by the wall clock; SIGTERM while
+    engaged -> the overrides are released, exit 0, the log replays exactly. (Only the order of
+    events is asserted, so a loaded machine makes it slower, not different.)"""
     import os
     import signal
 
+    scale = 2.0
     feed_port = _free_udp_port()
-    emu = EmulatorProcess(
-        feed_port,
-        TARGET,
-        0.1 / SCALE,
-        vessel=BOAT.vessel,
-        initial=VesselState(),
-        environment=CURRENT,
-        time_scale=SCALE,
-    )
+    emu = EmulatorProcess(feed_port, TARGET, 0.1 / scale, vessel=BOAT.vessel, initial=VesselState(),
+                          environment=CURRENT, time_scale=scale)
     log = tmp_path / "cli.mcap"
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "usv_salvage.cli",
-            "mavlink",
-            "--connect",
-            f"udpout:127.0.0.1:{emu.port}",
-            "--boat",
-            "paper-sim",
-            "--target",
-            f"udp:127.0.0.1:{feed_port}",
-            "--output",
-            "thrust",
-            "--arm",
-            "--log",
-            str(log),
-            "--time-scale",
-            str(SCALE),
-            "--json",
-            "--quiet",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=dict(os.environ),
+        [sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect", f"udpout:127.0.0.1:{emu.port}",
+         "--boat", "paper-sim", "--target", f"udp:127.0.0.1:{feed_port}", "--output", "thrust", "--arm",
+         "--log", str(log), "--time-scale", str(scale), "--json", "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ),
     )
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         while time.monotonic() < deadline and emu.call("mode") != (MANUAL, True):
             time.sleep(0.1)
-        while time.monotonic() < deadline and emu.call("t") < 40.0:
+        engaged_at = emu.call("t")
+        while time.monotonic() < deadline and emu.call("t") < engaged_at + 5.0:
             time.sleep(0.1)
         proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
         result = emu.stop()
     assert proc.returncode == 0, err
     summary = json.loads(out)
-    assert summary["state"] == "active" or summary["state"] == "released"
     assert any("exit (SIGTERM): sent rc_release" in e for _t, e in summary["events"])
     assert result["rc_received"] > 0
     report, _ = replay_log(log)

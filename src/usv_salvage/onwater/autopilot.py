@@ -274,6 +274,7 @@ class AutopilotConfig:
         out["RCMAP_ROLL"] = self.steering_channel
         out["RCMAP_THROTTLE"] = self.throttle_channel
         out["PILOT_STEER_TYPE"] = self.pilot_steer_type
+        out["MOT_SLEWRATE"] = 0.0
         out["MOT_THST_ASYM"] = 1.0
         out["MOT_THST_EXPO"] = 0.0
         out["MOT_THR_MIN"] = 0

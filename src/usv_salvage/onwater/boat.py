@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+
 from usv_salvage.boat import BoatConfig, load_boat
 from usv_salvage.errors import ParameterError, ScenarioError
 from usv_salvage.onwater.autopilot import AutopilotConfig
@@ -33,7 +34,9 @@ def companion_boat_from_config(cfg: BoatConfig) -> CompanionBoat:
     try:
         salvage = SalvageParams.from_mapping(cfg.salvage)
     except ParameterError as exc:
-        raise ScenarioError(source, f"salvage.{exc.field}", f"{exc.value!r}: expected {exc.expected}") from None
+        raise ScenarioError(
+            source, f"salvage.{exc.field}", f"{exc.value!r}: expected {exc.expected}"
+        ) from None
     try:
         autopilot = AutopilotConfig.from_mapping(cfg.sections.get("autopilot"))
     except ParameterError as exc:

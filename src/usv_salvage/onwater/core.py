@@ -53,7 +53,11 @@ MODE_NUMBERS = {
 }
 MODE_NAMES = {v: k for k, v in MODE_NUMBERS.items()}
 OUTPUTS = ("guided", "thrust")
-STOP_PHASES = {"waiting": "waiting for the target", "target_lost": "target lost (controller timeout)"}
+STOP_PHASES = {
+    "waiting": "waiting for the target",
+    "target_lost": "target lost (controller timeout)",
+    "trial_done": "trial complete",
+}
 
 
 def mode_name(mode: int | None) -> str:
@@ -348,7 +352,11 @@ class CompanionCore:
         return CycleOutputs("active", reason, cmd, events=events, control=out, controller_reset=reset)
 
     def shutdown(self) -> Command:
-        """The last command when the companion exits: release overrides / stop in GUIDED."""
+        """The last command when the companion exits: release overrides / stop in GUIDED. Once
+        released (thrust), the overrides are released once more: a release never fights the
+        operator, it hands the channels back to the transmitter."""
+        if self.state == "released" and self.settings.output == "thrust":
+            return Command("rc_release")
         if self.state != "active":
             return NO_COMMAND
         self.state = "released"

@@ -28,6 +28,7 @@ STREAMS = {  # message id -> what it is for
     MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED: "velocity",
     MAV.MAVLINK_MSG_ID_EKF_STATUS_REPORT: "EKF flags",
 }
+SERVO_STREAM = MAV.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW  # thrust mode: what the mixer puts out
 NON_AUTOPILOT_TYPES = {
     MAV.MAV_TYPE_GCS,
     MAV.MAV_TYPE_ONBOARD_CONTROLLER,
@@ -41,17 +42,28 @@ class MavlinkLink:
     """pymavlink connection plus the few messages the companion uses."""
 
     def __init__(
-        self, url: str, source_system: int = GCS_SYSTEM_ID, source_component: int = COMPANION_COMPONENT_ID
+        self,
+        url: str | Any,
+        source_system: int = GCS_SYSTEM_ID,
+        source_component: int = COMPANION_COMPONENT_ID,
     ) -> None:
+        """`url` as pymavlink names connections, or an open pymavlink `mavfile` (e.g. an in-memory
+        port in the tests), which must then have been made with source system 255."""
         from usv_salvage.errors import ParameterError
 
-        try:
-            self.conn = mavutil.mavlink_connection(
-                url, source_system=source_system, source_component=source_component, autoreconnect=True
-            )
-        except Exception as exc:  # noqa: BLE001 -- any failure to open is a clear error
-            raise ParameterError("connect", url, f"a MAVLink connection pymavlink can open ({exc})") from None
-        self.url = url
+        if isinstance(url, str):
+            try:
+                self.conn = mavutil.mavlink_connection(
+                    url, source_system=source_system, source_component=source_component, autoreconnect=True
+                )
+            except Exception as exc:  # noqa: BLE001 -- any failure to open is a clear error
+                raise ParameterError(
+                    "connect", url, f"a MAVLink connection pymavlink can open ({exc})"
+                ) from None
+            self.url = url
+        else:
+            self.conn = url
+            self.url = str(getattr(url, "address", type(url).__name__))
         self.target_system: int | None = None
         self.target_component = 1
         self.errors: Counter[str] = Counter()
@@ -127,8 +139,9 @@ class MavlinkLink:
     def arm(self) -> None:
         self._command("arm", MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
 
-    def request_streams(self, rate_hz: float) -> None:
-        for msg_id in STREAMS:
+    def request_streams(self, rate_hz: float, servo: bool = False) -> None:
+        ids = list(STREAMS) + ([SERVO_STREAM] if servo else [])
+        for msg_id in ids:
             hz = 2.0 if msg_id == MAV.MAVLINK_MSG_ID_EKF_STATUS_REPORT else rate_hz
             self._command("message_interval", MAV.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
 

@@ -23,6 +23,7 @@ from usv_salvage.onwater.boat import CompanionBoat
 from usv_salvage.onwater.core import CompanionCore, CompanionSettings, CycleInputs
 from usv_salvage.onwater.recorder import dumps, read_log
 from usv_salvage.onwater.runner import controller_factory_for
+from usv_salvage.onwater.trial import TrialPlan
 from usv_salvage.params import ControllerGains
 from usv_salvage.salvage import SalvageParams
 from usv_salvage.sim.result import SimResult
@@ -83,9 +84,10 @@ def _diff(a: Any, b: Any, where: str = "") -> str | None:
 def replay_log(path: str | Path) -> tuple[ReplayReport, SimResult]:
     meta, cycles, _other = read_log(path)
     boat = boat_from_meta(meta)
+    trial = TrialPlan.from_rows(meta["trial_plan"]) if meta.get("trial_plan") else None
     core = CompanionCore(
         CompanionSettings(**meta["settings"]),
-        controller_factory_for(boat, _controller_class(meta["controller_class"])),
+        controller_factory_for(boat, _controller_class(meta["controller_class"]), trial),
         boat.vessel.n_max_rps,
         boat.autopilot,
     )

@@ -7,9 +7,13 @@ deadline is counted as missed (and the loop resumes at the next future slot, no 
 catch-up cycles). Nothing received can raise out of the loop; SIGINT/SIGTERM (or `stop()`)
 end it after a last command that releases the RC overrides (thrust) or stops (GUIDED).
 
-Clock: `time.monotonic()` times `time_scale` (1 on a boat; N for a simulator running N times
-faster than real time, e.g. ArduPilot SITL with `--speedup N`), so every period, age and
-timeout is in the autopilot's seconds.
+Clock (`onwater.clock`, injected): by default monotonic wall time times `time_scale` (1 on a
+boat; N for a simulator running N times faster than real time, e.g. ArduPilot SITL with
+`--speedup N`), so every period, age and timeout is in the autopilot's seconds; a
+`SteppedClock` runs the same loop on simulated time (the tests' lockstep emulator).
+
+With a `TrialPlan` (`onwater.trial`) the loop plays the plan in thrust mode instead of running the
+salvage controller, records the identification log, and ends when the plan is done.
 """
 
 from __future__ import annotations
@@ -17,7 +21,6 @@ from __future__ import annotations
 import math
 import signal
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,37 +28,28 @@ from typing import Any
 
 from usv_salvage.onwater.autopilot import AutopilotConfig
 from usv_salvage.onwater.boat import CompanionBoat
+from usv_salvage.onwater.clock import Clock, ScaledClock
 from usv_salvage.onwater.core import CompanionCore, CompanionSettings, CycleInputs, CycleOutputs, mode_name
 from usv_salvage.onwater.feed import TargetFeed, TargetObservation
 from usv_salvage.onwater.frames import Datum, bow_bearing_to_global, local_to_polar, polar_to_local
 from usv_salvage.onwater.link import MavlinkLink
 from usv_salvage.onwater.navigation import NavigationAssembler
 from usv_salvage.onwater.recorder import FlightRecorder
+from usv_salvage.onwater.trial import TrialLog, TrialPlan, trial_controller_factory
 
 EKF_POS_HORIZ_ABS = 0x10
 EKF_CONST_POS_MODE = 0x80
 STREAM_REQUEST_INTERVAL_S = 5.0
-PARAM_WAIT_S = 5.0
+SERVO_MAX_AGE_S = 0.5
 
 
-class ScaledClock:
-    """Monotonic seconds since construction, times `scale`."""
-
-    def __init__(self, scale: float = 1.0) -> None:
-        self.scale = float(scale)
-        self._m0 = time.monotonic()
-
-    def now(self) -> float:
-        return (time.monotonic() - self._m0) * self.scale
-
-    def sleep_until(self, t_s: float) -> None:
-        dt = (t_s - self.now()) / self.scale
-        if dt > 0:
-            time.sleep(dt)
-
-
-def controller_factory_for(boat: CompanionBoat, controller_class: Any = None) -> Callable[[], Any]:
-    """Builds `controller_class(vessel, salvage, gains)` (default `SalvageController`)."""
+def controller_factory_for(
+    boat: CompanionBoat, controller_class: Any = None, trial: TrialPlan | None = None
+) -> Callable[[], Any]:
+    """Builds `controller_class(vessel, salvage, gains)` (default `SalvageController`), or the
+    trial plan's player."""
+    if trial is not None:
+        return trial_controller_factory(trial)
     if controller_class is None:
         from usv_salvage.salvage import SalvageController
 
@@ -78,6 +72,9 @@ class RunSummary:
     commands: dict[str, int] = field(default_factory=dict)
     log: str | None = None
     parameter_mismatches: dict[str, tuple[float, float]] = field(default_factory=dict)
+    trial_log: str | None = None
+    trial_rows: int = 0
+    trial_rows_predicted: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         d = dict(self.__dict__)
@@ -93,7 +90,7 @@ class Companion:
         self,
         connect: str | MavlinkLink,
         boat: CompanionBoat,
-        target: TargetFeed,
+        target: TargetFeed | None,
         settings: CompanionSettings | None = None,
         rate_hz: float = 10.0,
         log_path: str | Path | None = None,
@@ -102,27 +99,41 @@ class Companion:
         controller_class: Any = None,
         on_cycle: Callable[[CycleInputs, CycleOutputs], None] | None = None,
         say: Callable[[str], None] | None = None,
+        clock: Clock | None = None,
+        trial: TrialPlan | None = None,
+        trial_log_path: str | Path | None = None,
     ) -> None:
         from usv_salvage.errors import ParameterError
 
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 0.5 <= rate_hz <= 100.0):
             raise ParameterError("rate_hz", rate_hz, "a control rate in [0.5, 100] Hz", "companion")
-        if not (isinstance(time_scale, int | float) and math.isfinite(time_scale) and 0 < time_scale <= 100):
-            raise ParameterError("time_scale", time_scale, "a number in (0, 100]", "companion")
         self.boat = boat
         self.settings = settings if settings is not None else CompanionSettings()
+        if trial is not None:
+            if self.settings.output != "thrust":
+                raise ParameterError("output", self.settings.output, "thrust (a trial plan commands the "
+                                     "propellers directly)", "companion")
+            trial.check_limits(boat.vessel.n_max_rps)
+        elif trial_log_path is not None:
+            raise ParameterError("trial_log_path", str(trial_log_path), "a trial plan to record (--trial)",
+                                 "companion")
+        elif target is None:
+            raise ParameterError("target", None, "a target feed (or a trial plan)", "companion")
         self.period_s = 1.0 / float(rate_hz)
         self.rate_hz = float(rate_hz)
-        self.clock = ScaledClock(time_scale)
-        self.time_scale = float(time_scale)
+        self.clock: Clock = clock if clock is not None else ScaledClock(time_scale)
+        self.time_scale = float(self.clock.scale)
         self.link = connect if isinstance(connect, MavlinkLink) else MavlinkLink(connect)
-        self.feed = target
+        self.feed = target if target is not None else TargetFeed()
         self.feed.time_scale = self.time_scale
         self.nav = NavigationAssembler(datum)
         self.controller_class = controller_class
+        self.trial = trial
+        self.trial_log_path = Path(trial_log_path) if trial_log_path is not None else None
+        self.trial_log: TrialLog | None = None
         self.core = CompanionCore(
             self.settings,
-            controller_factory_for(boat, controller_class),
+            controller_factory_for(boat, controller_class, trial),
             boat.vessel.n_max_rps,
             boat.autopilot,
         )
@@ -144,6 +155,7 @@ class Companion:
         self.summary = RunSummary()
         self._target_xy: tuple[float, float] | None = None
         self._last_target_fix = -math.inf
+        self._servo: tuple[float, int, int] | None = None  # companion time, left, right PWM
 
     # --- control --------------------------------------------------------------------------------
 
@@ -180,6 +192,7 @@ class Companion:
             "rate_hz": self.rate_hz,
             "time_scale": self.time_scale,
             "controller_class": f"{cls.__module__}.{cls.__qualname__}",
+            "trial_plan": None if self.trial is None else self.trial.to_rows(),
             "connect": self.link.url,
             "datum": None if self.nav.datum is None else self.nav.datum.__dict__,
         }
@@ -191,6 +204,8 @@ class Companion:
         the timed loop (Numba compiles on first use)."""
         from usv_salvage.types import VesselState
 
+        if self.trial is not None:
+            return
         ctrl = self.core.factory()
         for k, (b, r) in enumerate(((0.3, 100.0), (0.3, 99.0), (0.3, 20.0))):
             try:
@@ -204,6 +219,9 @@ class Companion:
         if self.log_path is not None:
             self.recorder = FlightRecorder(self.log_path, self.meta())
             self.summary.log = str(self.log_path)
+        if self.trial_log_path is not None:
+            self.trial_log = TrialLog(self.trial_log_path)
+            self.summary.trial_log = str(self.trial_log_path)
         t0 = self.clock.now()
         k = 0
         s = self.summary
@@ -247,17 +265,25 @@ class Companion:
         s.link_errors.update(dict(self.link.errors))
         s.nav_rejected = dict(self.nav.rejected)
         s.commands = dict(self.link.sent)
+        if self.trial_log is not None:
+            self.trial_log.close()
+            s.trial_rows = self.trial_log.rows
+            s.trial_rows_predicted = self.trial_log.predicted_rows
         if self.recorder is not None:
-            self.recorder.log(time.time_ns(), "info", f"companion stopped: {self.stop_reason}")
+            self.recorder.log(self._t_ns(), "info", f"companion stopped: {self.stop_reason}")
             self.recorder.close()
         self.feed.close()
         self.link.close()
+
+    def _t_ns(self) -> int:
+        """Log time stamps: the clock's Unix time (wall time on a boat, simulated in a lockstep test)."""
+        return int(round(self.clock.unix_s() * 1e9))
 
     def _event(self, t_s: float, text: str, level: str = "info") -> None:
         self.summary.events.append((t_s, text))
         self.say(f"[{t_s:8.2f} s] {text}")
         if self.recorder is not None:
-            self.recorder.log(time.time_ns(), level, text)
+            self.recorder.log(self._t_ns(), level, text)
 
     def _read_link(self, now: float) -> None:
         for msg in self.link.poll():
@@ -290,6 +316,11 @@ class Companion:
             self._event(now, f"autopilot: {msg.text}", "warning" if msg.severity <= 4 else "info")
         elif mtype == "COMMAND_ACK" and msg.result != 0:
             self._event(now, f"autopilot refused command {msg.command} (result {msg.result})", "warning")
+        elif mtype == "SERVO_OUTPUT_RAW":
+            ap = self.boat.autopilot
+            left = int(getattr(msg, f"servo{ap.left_servo}_raw"))
+            right = int(getattr(msg, f"servo{ap.right_servo}_raw"))
+            self._servo = (self.nav.sync.to_companion(int(msg.time_usec) * 1e-6), left, right)
         elif mtype == "PARAM_VALUE":
             name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
             self.params[name.rstrip("\x00")] = float(msg.param_value)
@@ -319,7 +350,7 @@ class Companion:
 
     def _cycle(self, now: float) -> None:
         self._read_link(now)
-        self.feed.poll(time.time())
+        self.feed.poll(self.clock.unix_s())
         if now - self._last_heartbeat_sent >= 1.0:
             self.link.heartbeat()
             self._last_heartbeat_sent = now
@@ -331,8 +362,14 @@ class Companion:
             f = self.nav.fix(now)
             if f is not None:
                 fix_age = now - f.measured_s
-            if fix_age is None or fix_age > self.settings.nav_timeout_s or self._ekf_flags is None:
-                self.link.request_streams(max(self.rate_hz, 5.0))
+            thrust = self.settings.output == "thrust"
+            if (
+                fix_age is None
+                or fix_age > self.settings.nav_timeout_s
+                or self._ekf_flags is None
+                or (thrust and self.servo_outputs(now) is None)
+            ):
+                self.link.request_streams(max(self.rate_hz, 5.0), servo=thrust)
             self._last_streams_request = now
             if self.settings.output == "thrust" and self.boat.autopilot.check_parameters and not self.params:
                 for name in self.boat.autopilot.expected_parameters():
@@ -376,8 +413,48 @@ class Companion:
         for e in out.events:
             self._event(now, e)
         self._record(now, inputs, out, obs, fix)
+        if self.trial is not None:
+            self._trial_row(inputs, out, fix)
         if self.on_cycle is not None:
             self.on_cycle(inputs, out)
+        if out.control is not None and out.control.phase == "trial_done":
+            self.stop("trial complete")
+        elif self.trial is not None and out.state == "released" and not self._stop.is_set():
+            self.stop(f"trial ended: {out.reason}")
+
+    def servo_outputs(self, now: float) -> tuple[int, int] | None:
+        """The thrust servos' PWM as the autopilot last reported it, if fresh."""
+        if self._servo is None or now - self._servo[0] > SERVO_MAX_AGE_S:
+            return None
+        return self._servo[1], self._servo[2]
+
+    def _trial_row(self, inputs: CycleInputs, out: CycleOutputs, fix: Any) -> None:
+        """One identification-log row per new navigation sample while the plan runs."""
+        if self.trial_log is None or out.state != "active" or fix is None:
+            return
+        if inputs.nav_age_s is None or inputs.nav_age_s > self.settings.nav_timeout_s:
+            return
+        start = self.core.controller.start.get("t_s") if self.core.controller is not None else None
+        if start is None:
+            return
+        ap, n_max = self.boat.autopilot, self.boat.vessel.n_max_rps
+        cmd = out.command
+        n_cmd = (0.0, 0.0)
+        if out.control is not None and cmd.kind == "rc":
+            n_cmd = (out.control.propellers.n_left_rps, out.control.propellers.n_right_rps)
+        servo = self.servo_outputs(inputs.t_s)
+        predicted = servo is None
+        if servo is None:
+            if cmd.kind == "rc":
+                servo = (
+                    ap.servo_pwm_for_motor(cmd.motor_left, ap.left_reversed),
+                    ap.servo_pwm_for_motor(cmd.motor_right, ap.right_reversed),
+                )
+            else:
+                servo = (ap.servo_trim_us, ap.servo_trim_us)
+        n_applied = (ap.n_for_servo_pwm(servo[0], n_max), ap.n_for_servo_pwm(servo[1], n_max))
+        if fix.measured_s >= start:
+            self.trial_log.row(fix.measured_s - start, fix.state, n_applied, n_cmd, predicted)
 
     def _check_parameters(self, now: float) -> None:
         if self.settings.output != "thrust" or not self.boat.autopilot.check_parameters or not self.params:
@@ -412,7 +489,8 @@ class Companion:
     ) -> None:
         if self.recorder is None:
             return
-        t_ns = time.time_ns()
+        t_ns = self._t_ns()
+        servo = self.servo_outputs(now)
         io = {
             "observation": None if obs is None else obs.to_dict(),
             "target_xy_m": None if self._target_xy is None else list(self._target_xy),
@@ -420,6 +498,7 @@ class Companion:
             "missed_deadlines": self.summary.missed_deadlines,
             "velocity_source": None if fix is None else fix.velocity_source,
             "datum": None if self.nav.datum is None else [self.nav.datum.lat_deg, self.nav.datum.lon_deg],
+            "servo_us": None if servo is None else list(servo),
         }
         self.recorder.cycle(t_ns, inputs.to_dict(), out.to_dict(), io)
         if fix is not None:
