@@ -206,3 +206,22 @@ def test_time_sync_offset_is_the_least_delayed_message():
     assert ts.offset_s == pytest.approx(90.02)
     # a late message shows its age: it is mapped to when it was measured
     assert 100.5 - ts.update(10.0, 100.5) == pytest.approx(0.48)
+
+
+# --- clocks -----------------------------------------------------------------------------------------
+
+
+def test_stepped_clock_advances_the_world_only_when_sleeping():
+    from usv_salvage.onwater.clock import STEPPED_EPOCH_UNIX_S, ScaledClock, SteppedClock
+
+    seen = []
+    c = SteppedClock(seen.append)
+    assert c.now() == 0.0 and c.unix_s() == STEPPED_EPOCH_UNIX_S and c.scale == 1.0
+    c.sleep_until(0.1)
+    c.spend(0.05)  # simulated work: time moves, the world does not
+    c.sleep_until(0.12)  # already past: nothing to run
+    c.sleep_until(0.3)
+    assert seen == [0.1, 0.3] and c.now() == 0.3
+    with pytest.raises(ParameterError, match="time_scale"):
+        ScaledClock(0.0)
+    assert ScaledClock(10.0).scale == 10.0

@@ -21,6 +21,13 @@ SIGINT/SIGTERM release the RC overrides (thrust) or send a stop (guided) and exi
 Target feed: one JSON object per UDP datagram, time_s = the sender's Unix time:
   {"time_s": T, "bearing_deg": B, "range_m": R}   (bearing clockwise from the bow)
   {"time_s": T, "lat_deg": LAT, "lon_deg": LON}
+Identification trial (--trial PLAN.csv --log-csv LOG.csv, thrust mode, no target needed): plays
+the plan's propeller commands (CSV time_s,n_left_rps,n_right_rps, from `usv-salvage trials`)
+from the first engaged period, with the same failsafes and operator takeover, and writes the
+log `usv-salvage identify` / `onboard` read (time_s,x_m,y_m,heading_rad,u_mps,v_mps,r_radps,
+n_left_rps,n_right_rps,n_left_cmd_rps,n_right_cmd_rps; applied speeds from SERVO_OUTPUT_RAW).
+The run ends when the plan is done or the operator takes over.
+Thrust mode needs MOT_SLEWRATE 0 on the autopilot (the companion checks it and warns).
 """
 
 
@@ -49,15 +56,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--target",
-        required=True,
+        default=None,
         metavar="URL",
-        help="target feed to listen on: udp:HOST:PORT, e.g. udp:127.0.0.1:14600",
+        help="target feed to listen on: udp:HOST:PORT, e.g. udp:127.0.0.1:14600 (required unless --trial)",
     )
     p.add_argument(
         "--output",
         choices=("guided", "thrust"),
-        default="guided",
-        help="guided: heading + speed targets in GUIDED; thrust: RC overrides in MANUAL (default: guided)",
+        default=None,
+        help="guided: heading + speed targets in GUIDED; thrust: RC overrides in MANUAL "
+        "(default: guided; thrust with --trial)",
+    )
+    p.add_argument(
+        "--trial",
+        type=Path,
+        default=None,
+        metavar="PLAN.csv",
+        help="play an identification trial plan (time_s,n_left_rps,n_right_rps) in thrust mode instead "
+        "of the salvage controller; needs --log-csv",
+    )
+    p.add_argument(
+        "--log-csv",
+        type=Path,
+        default=None,
+        metavar="LOG.csv",
+        help="with --trial: the identification log for `usv-salvage identify` / `onboard`",
     )
     p.add_argument(
         "--duration-s",
@@ -132,11 +155,29 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_mavlink(args: argparse.Namespace) -> int:
     from usv_salvage.cli import print_json
+    from usv_salvage.errors import ParameterError
     from usv_salvage.onwater import Companion, CompanionSettings, Datum, UdpTargetFeed, load_companion_boat
+    from usv_salvage.onwater.trial import TrialPlan
 
+    if args.trial is not None:
+        if args.log_csv is None:
+            raise ParameterError("log-csv", None, "a file for the identification log (--log-csv LOG.csv)",
+                                 "--trial")
+        if args.output == "guided":
+            raise ParameterError("output", "guided", "thrust (a trial commands the propellers)", "--trial")
+        output = "thrust"
+    else:
+        if args.log_csv is not None:
+            raise ParameterError("log-csv", str(args.log_csv), "only with --trial PLAN.csv", "mavlink")
+        if args.target is None:
+            raise ParameterError(
+                "target", None, "a target feed udp:HOST:PORT (or --trial PLAN.csv)", "mavlink"
+            )
+        output = args.output or "guided"
     boat = load_companion_boat(args.boat)
-    feed = UdpTargetFeed(args.target, max_age_s=args.max_target_age_s)
-    settings = CompanionSettings(output=args.output, arm=args.arm)
+    trial = TrialPlan.from_csv(args.trial) if args.trial is not None else None
+    feed = UdpTargetFeed(args.target, max_age_s=args.max_target_age_s) if args.target else None
+    settings = CompanionSettings(output=output, arm=args.arm)
     say = None if args.quiet else (lambda m: sys.stderr.write(m + "\n"))
     comp = Companion(
         args.connect,
@@ -148,6 +189,8 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
         datum=Datum.parse(args.datum) if args.datum else None,
         time_scale=args.time_scale,
         say=say,
+        trial=trial,
+        trial_log_path=args.log_csv,
     )
     summary = comp.run(args.duration_s)
     if args.json:
@@ -160,6 +203,9 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
         )
         if summary.log:
             print(f"log: {summary.log}")
+        if summary.trial_log:
+            print(f"identification log: {summary.trial_log} ({summary.trial_rows} rows, "
+                  f"{summary.trial_rows_predicted} with predicted propeller speeds)")
     return 0
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import signal
 import threading
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -155,7 +156,7 @@ class Companion:
         self.summary = RunSummary()
         self._target_xy: tuple[float, float] | None = None
         self._last_target_fix = -math.inf
-        self._servo: tuple[float, int, int] | None = None  # companion time, left, right PWM
+        self._servo: deque[tuple[float, int, int]] = deque(maxlen=64)  # companion time, left, right
 
     # --- control --------------------------------------------------------------------------------
 
@@ -320,7 +321,9 @@ class Companion:
             ap = self.boat.autopilot
             left = int(getattr(msg, f"servo{ap.left_servo}_raw"))
             right = int(getattr(msg, f"servo{ap.right_servo}_raw"))
-            self._servo = (self.nav.sync.to_companion(int(msg.time_usec) * 1e-6), left, right)
+            t_servo = self.nav.sync.to_companion(int(msg.time_usec) * 1e-6)
+            if not self._servo or t_servo > self._servo[-1][0]:
+                self._servo.append((t_servo, left, right))
         elif mtype == "PARAM_VALUE":
             name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
             self.params[name.rstrip("\x00")] = float(msg.param_value)
@@ -422,11 +425,13 @@ class Companion:
         elif self.trial is not None and out.state == "released" and not self._stop.is_set():
             self.stop(f"trial ended: {out.reason}")
 
-    def servo_outputs(self, now: float) -> tuple[int, int] | None:
-        """The thrust servos' PWM as the autopilot last reported it, if fresh."""
-        if self._servo is None or now - self._servo[0] > SERVO_MAX_AGE_S:
-            return None
-        return self._servo[1], self._servo[2]
+    def servo_outputs(self, t_s: float) -> tuple[int, int] | None:
+        """The thrust servos' PWM as the autopilot reported it last at or before t_s (companion
+        clock), if that report is at most SERVO_MAX_AGE_S older than t_s."""
+        for ts, left, right in reversed(self._servo):
+            if ts <= t_s + 1e-9:
+                return (left, right) if t_s - ts <= SERVO_MAX_AGE_S else None
+        return None
 
     def _trial_row(self, inputs: CycleInputs, out: CycleOutputs, fix: Any) -> None:
         """One identification-log row per new navigation sample while the plan runs."""
@@ -442,7 +447,7 @@ class Companion:
         n_cmd = (0.0, 0.0)
         if out.control is not None and cmd.kind == "rc":
             n_cmd = (out.control.propellers.n_left_rps, out.control.propellers.n_right_rps)
-        servo = self.servo_outputs(inputs.t_s)
+        servo = self.servo_outputs(fix.measured_s)  # at the navigation sample's time
         predicted = servo is None
         if servo is None:
             if cmd.kind == "rc":
