@@ -2,7 +2,14 @@
 
 The binary comes from env USV_SALVAGE_ARDUROVER (the binary or its folder), `../shared/ardupilot`
 relative to the repository root, or /work/shared/ardupilot; each run starts from a fresh temp
-dir inside `unshare -n` (root needed). Skipped, with the reason, where neither exists."""
+dir inside `unshare -n` (root needed). Skipped, with the reason, where neither exists.
+
+Timing: SITL runs `SPEEDUP` times faster than real time and the companion (`usv-salvage mavlink`,
+its own process, as a user runs it) at the same `--time-scale`, so one 0.1 s control period is
+25 ms of wall time. Measured on this 2-core machine at load average 6-7: 0-3 missed deadlines in
+900-2000 periods, per-period work 2-3 ms (median) and 8-16 ms (99th percentile) of wall time
+(the companion's own summary, printed by each test). At speedup 10 the same runs missed 12-40 %.
+The assertions are about behaviour, never about wall time."""
 
 from __future__ import annotations
 
@@ -18,7 +25,8 @@ import pytest
 from usv_salvage.onwater import replay_log
 
 ROOT = Path(__file__).resolve().parents[1]
-SPEEDUP = 10
+SPEEDUP = 4
+BOOT_WALL_S = 30  # SITL boots at 20x until its EKF has a position: ~3 s wall, generous bound
 
 
 def find_ardurover() -> tuple[str, str] | None:
@@ -49,6 +57,8 @@ pytestmark = [
     pytest.mark.skipif(FOUND is None, reason="no ArduPilot Rover SITL binary (set USV_SALVAGE_ARDUROVER)"),
     pytest.mark.skipif(FOUND is not None and NS is not None, reason=str(NS)),
 ]
+# what the README's "On the water" tells the operator to set for thrust mode
+THRUST_PARAMS = {"MOT_SLEWRATE": 0}
 
 
 def run_sitl(tmp_path, **args) -> dict:
@@ -62,7 +72,7 @@ def run_sitl(tmp_path, **args) -> dict:
         "x0": 6.0,
         "y0": 40.0,
         "drift_mps": 0.1,
-        "duration_s": 200.0,
+        "duration_s": 150.0,
         "log": str(log),
         **args,
     }
@@ -73,20 +83,22 @@ def run_sitl(tmp_path, **args) -> dict:
         cwd=tmp_path,
         capture_output=True,
         text=True,
-        timeout=a["duration_s"] / SPEEDUP + 120,
+        timeout=a["duration_s"] / SPEEDUP + BOOT_WALL_S + 180,
     )
     lines = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
     assert lines, f"driver failed: {r.stderr[-3000:]}"
     out = json.loads(lines[-1][7:])
     out["log"] = log
-    print(
-        f"\nSITL {args['output']}: {json.dumps({k: v for k, v in out.items() if k != 'summary'}, default=str)}"
-    )
     s = out.get("summary", {})
+    shown = {k: v for k, v in out.items() if k not in ("summary", "log")}
+    print(f"\nSITL {args['output']}: {json.dumps(shown, default=str)}")
+    scale = SPEEDUP
     print(
-        f"  periods {s.get('cycles')}, missed {s.get('missed_deadlines')}, events "
-        f"{[e for _t, e in s.get('events', [])][:12]}"
+        f"  periods {s.get('cycles')}, missed deadlines {s.get('missed_deadlines')}, work (wall ms) "
+        f"p50 {1e3 * s.get('work_p50_s', 0) / scale:.1f} p99 {1e3 * s.get('work_p99_s', 0) / scale:.1f}; "
+        f"events {[e for _t, e in s.get('events', []) if not e.startswith('autopilot:')][:10]}"
     )
+    assert out.get("exit_code") == 0, s
     return out
 
 
@@ -94,35 +106,59 @@ def test_sitl_guided_capture_of_a_drifting_target(tmp_path):
     out = run_sitl(tmp_path, output="guided")
     s = out["summary"]
     assert "active" in out["states"] and "released" not in out["states"]
-    assert s["commands"].get("set_position_target_local_ned", 0) > 100
+    assert s["commands"].get("set_position_target_local_ned", 0) > 1000
     assert out["first_capture_s"] is not None, out
-    assert out["final_distance_m"] < 6.25
+    assert out["captured_at_end"] and out["final_distance_m"] < 6.25
     report, _ = replay_log(out["log"])
     assert report.identical, report.first_mismatch
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="measured: median servo error 160 us against the inversion's prediction "
-    "on SITL (38 % of steady samples within 10 us), not understood yet (ArduPilot's throttle "
-    "slew or the sampling of SERVO_OUTPUT_RAW); the emulator, which models the same mixer, agrees",
-)
-def test_sitl_thrust_mode_drives_the_servos_the_mixer_inversion_predicts(tmp_path):
-    """Thrust mode on SITL: engaged in MANUAL, RC overrides accepted, and ArduPilot's own skid-steer
-    mixer puts out the servo PWM the inversion predicted. (No capture asserted: the paper-sim
-    model's propeller commands do not fit SITL's motorboat -- see the README's "On the water".)"""
-    out = run_sitl(tmp_path, output="thrust", duration_s=80.0)
+def test_sitl_thrust_mode_servos_and_the_operators_mode_change(tmp_path):
+    """Thrust mode on SITL with the parameters the README asks for: ArduPilot's own skid-steer
+    mixer puts out, on every steady sample, the servo PWM the companion's inversion predicted
+    (tolerance 1 us: ArduPilot truncates the PWM towards trim); then the operator switches to HOLD
+    on the second link (5762): the companion releases the RC overrides at once and never takes
+    the mode back. (Capture in thrust mode: see the README's "On the water".)"""
+    out = run_sitl(tmp_path, output="thrust", duration_s=80.0, params=THRUST_PARAMS, operator_mode_at_s=50.0)
     s = out["summary"]
-    assert "active" in out["states"] and "released" not in out["states"]
-    assert s["commands"].get("rc_channels_override", 0) > 100
-    assert out["servo_samples"] >= 5, out
-    assert out["servo_median_error_us"] <= 25, out
+    assert all(out["params_set"].values()), out["params_set"]
+    assert s["parameter_mismatches"] == {}
+    assert s["commands"].get("rc_channels_override", 0) > 400
+    assert out["servo_samples"] >= 200, out
+    assert out["servo_max_error_us"] <= 1.0, out
+    assert out["released_reason"] == "mode changed to HOLD", out
+    assert out["released_commands"][:3] == ["rc_release"] * 3, out
+    assert set(out["released_commands"][3:]) <= {"none"}
+    assert out["final_mode"] == 4  # the companion never took the mode back
     report, _ = replay_log(out["log"])
     assert report.identical, report.first_mismatch
 
 
-def test_sitl_operator_mode_change_releases_control(tmp_path):
-    out = run_sitl(tmp_path, output="thrust", duration_s=60.0, operator_mode_at_s=15.0)
-    assert out["released_reason"] == "mode changed to HOLD", out
-    assert out["released_commands"] == ["none", "rc_release"] or out["released_commands"] == ["rc_release"]
-    assert out["final_mode"] == 4  # the companion never took the mode back
+def test_sitl_trial_records_the_identification_log(tmp_path):
+    """A short trial plan through MAVLink in thrust mode: the log has one row per navigation
+    sample at >= 5 Hz, the applied propeller speeds come from SERVO_OUTPUT_RAW and follow the
+    commands (MOT_SLEWRATE 0), and the boat moves ahead under ahead thrust."""
+    import csv
+
+    plan = tmp_path / "plan.csv"
+    rows = ["time_s,n_left_rps,n_right_rps"]
+    for k in range(300):
+        t = 0.1 * k
+        n = (0.0, 0.0) if t < 2 else (7.5, 7.5) if t < 12 else (9.0, 6.0) if t < 20 else (0.0, 0.0)
+        rows.append(f"{t:.1f},{n[0]},{n[1]}")
+    plan.write_text("\n".join(rows) + "\n")
+    log_csv = tmp_path / "trial.csv"
+    out = run_sitl(tmp_path, output="thrust", duration_s=60.0, params=THRUST_PARAMS, trial=str(plan),
+                   log_csv=str(log_csv))
+    s = out["summary"]
+    assert s["trial_rows"] >= 5 * 28 and s["trial_rows_predicted"] <= 3, s
+    with open(log_csv, newline="") as f:
+        data = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    t = [r["time_s"] for r in data]
+    assert all(b > a for a, b in zip(t, t[1:], strict=False))
+    assert max(b - a for a, b in zip(t, t[1:], strict=False)) <= 0.5
+    steady = [r for r in data if 3.0 <= r["time_s"] <= 11.5]
+    assert steady and all(abs(r["n_left_rps"] - 7.5) <= 0.2 for r in steady)
+    assert max(r["u_mps"] for r in steady) > 1.0
+    report, _ = replay_log(out["log"])
+    assert report.identical, report.first_mismatch

@@ -204,3 +204,23 @@ def test_operator_takeover_ends_the_trial(tmp_path):
     assert any("sent rc_release" in e for _t, e in s.events)
     assert not tr.emu._rc and tr.emu.mode == HOLD
     assert tr.rows and tr.rows[-1][0] < 20.0
+
+
+def test_a_stalled_period_loses_no_row(tmp_path):
+    """The log has a row for every position sample the autopilot streamed, also those a period
+    that ran 1.5 s late read in one burst (the log does not depend on the loop's timing)."""
+    tr = Trial(tmp_path)
+    clock = tr.world.clock
+
+    def on_cycle(i, o):
+        tr.cycles.append((i, o))
+        if len(tr.cycles) == 150:
+            clock.spend(1.5)  # simulated work: the emulator goes on streaming meanwhile
+
+    tr.comp.on_cycle = on_cycle
+    s = tr.run()
+    assert s.missed_deadlines == 1
+    stall = tr.cycles[149][0].t_s - tr.start()  # plan time of the slow period
+    t = [r[0] for r in tr.rows if stall - 1.0 <= r[0] <= stall + 3.0]
+    gaps = [b - a for a, b in zip(t, t[1:], strict=False)]
+    assert len(t) >= 39 and max(gaps) < 0.1 + 1e-6

@@ -112,7 +112,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--datum",
         default=None,
         metavar="LAT,LON",
-        help="origin of the local east-north frame (default: the first position received)",
+        help="origin of the local east-north frame (default: the first position received); write "
+        "--datum=LAT,LON when the latitude is negative",
     )
     p.add_argument(
         "--max-target-age-s",

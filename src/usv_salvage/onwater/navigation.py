@@ -4,7 +4,9 @@ Sources (ArduPilot streams them on request): GLOBAL_POSITION_INT (position; velo
 nothing better), LOCAL_POSITION_NED (velocity in m/s, preferred when fresh), ATTITUDE (heading,
 yaw rate). Each message carries the autopilot's `time_boot_ms`; `TimeSync` maps that onto the
 companion's clock, so the age of the navigation is measured from when it was *measured*, not
-when it arrived: a link that delivers old data late shows as old. The state handed to the
+when it arrived: a link that delivers old data late shows as old. Samples keep the autopilot's
+own stamps and are mapped with the current offset when they are used, so a burst read after a
+stalled period (all arriving at once) keeps its true spacing. The state handed to the
 controller is assembled from the newest sample of each source; its age is that of the oldest
 part. Values that cannot be measurements (NaN, a position of 0,0, speeds beyond 50 m/s, yaw
 rates beyond 10 rad/s) are dropped and counted by reason.
@@ -82,13 +84,24 @@ class NavigationAssembler:
         self._vel: tuple[float, float, float] | None = None  # t, vn, ve
         self._att: tuple[float, float, float] | None = None  # t, psi, r
         self.history: deque[tuple[float, float, float, float]] = deque(maxlen=200)  # t, x, y, psi
+        # every accepted sample of each source (for logs that want all of them, not one a period)
+        self.pos_samples: deque[tuple[float, float, float, float, float]] = deque(maxlen=256)
+        self.att_samples: deque[tuple[float, float, float]] = deque(maxlen=256)
+        self.vel_samples: deque[tuple[float, float, float]] = deque(maxlen=256)
 
     def _stamp(self, msg: Any, arrival_s: float) -> float | None:
+        """The message's autopilot stamp (s since boot), after updating the time sync."""
         ms = getattr(msg, "time_boot_ms", None)
         if isinstance(ms, bool) or not isinstance(ms, int) or ms < 0:
             self.rejected["bad_time_boot_ms"] += 1
             return None
-        return self.sync.update(ms * 1e-3, arrival_s)
+        resets = self.sync.resets
+        self.sync.update(ms * 1e-3, arrival_s)
+        if self.sync.resets != resets:  # the autopilot rebooted: older stamps mean nothing now
+            self._pos = self._vel = self._att = None
+            for d in (self.history, self.pos_samples, self.att_samples, self.vel_samples):
+                d.clear()
+        return ms * 1e-3
 
     def on_global_position(self, msg: Any, arrival_s: float) -> None:
         lat, lon = getattr(msg, "lat", None), getattr(msg, "lon", None)
@@ -114,6 +127,7 @@ class NavigationAssembler:
             self.datum = Datum(lat_deg, lon_deg)
         self._pos = (t, lat_deg, lon_deg, vn, ve)
         self._xy = self.datum.to_local(lat_deg, lon_deg)
+        self.pos_samples.append((t, *self._xy, vn, ve))
 
     def on_local_position(self, msg: Any, arrival_s: float) -> None:
         vn, ve = getattr(msg, "vx", None), getattr(msg, "vy", None)
@@ -126,6 +140,7 @@ class NavigationAssembler:
         t = self._stamp(msg, arrival_s)
         if t is not None:
             self._vel = (t, vn, ve)
+            self.vel_samples.append(self._vel)
 
     def on_attitude(self, msg: Any, arrival_s: float) -> None:
         yaw, yawspeed = getattr(msg, "yaw", None), getattr(msg, "yawspeed", None)
@@ -138,16 +153,18 @@ class NavigationAssembler:
         t = self._stamp(msg, arrival_s)
         if t is not None:
             self._att = (t, compass_to_psi(yaw), ned_yaw_rate_to_r(yawspeed))
+            self.att_samples.append(self._att)
 
     def fix(self, now_s: float) -> NavFix | None:
         """The newest assembled state, or None before position and attitude are both known."""
         if self._pos is None or self._att is None or self.datum is None:
             return None
+        to_c = self.sync.to_companion
         tp, lat, lon, vn, ve = self._pos
         ta, psi, r = self._att
         source = "global_position_int"
         t_parts = [tp, ta]
-        if self._vel is not None and now_s - self._vel[0] <= LOCAL_VELOCITY_PREFERRED_AGE_S:
+        if self._vel is not None and now_s - to_c(self._vel[0]) <= LOCAL_VELOCITY_PREFERRED_AGE_S:
             tv, vn, ve = self._vel
             t_parts.append(tv)
             source = "local_position_ned"
@@ -157,12 +174,32 @@ class NavigationAssembler:
         measured = min(t_parts)
         if not self.history or self.history[-1][0] < measured:
             self.history.append((measured, x, y, psi))
-        return NavFix(state, measured, lat, lon, source)
+        return NavFix(state, to_c(measured), lat, lon, source)
+
+    def states_since(self, stamp_after_s: float, max_skew_s: float = 0.06) -> list[tuple[float, VesselState]]:
+        """(autopilot stamp, state), one per position sample stamped after stamp_after_s (the
+        autopilot's clock), with the attitude and velocity samples nearest to it in time (within
+        max_skew_s, else the sample is skipped; velocity falls back to GLOBAL_POSITION_INT's).
+        Independent of when the loop reads them."""
+        out = []
+        for t, x, y, vn, ve in self.pos_samples:
+            if t <= stamp_after_s:
+                continue
+            att = _nearest(self.att_samples, t, max_skew_s)
+            if att is None:
+                continue
+            vel = _nearest(self.vel_samples, t, max_skew_s)
+            if vel is not None:
+                vn, ve = vel[1], vel[2]
+            u, v = ned_velocity_to_body(vn, ve, att[1])
+            out.append((t, VesselState(x, y, att[1], u, v, att[2])))
+        return out
 
     def pose_at(self, t_s: float, max_gap_s: float = 1.0) -> tuple[float, float, float] | None:
         """(x, y, psi) at companion time t_s, interpolated in the recent history (None if the
         history does not reach within max_gap_s of it)."""
         h = self.history
+        t_s = t_s - self.sync.offset_s  # the history is in the autopilot's stamps
         if not h or t_s < h[0][0] - max_gap_s or t_s > h[-1][0] + max_gap_s:
             return None
         if t_s <= h[0][0]:
@@ -177,3 +214,14 @@ class NavigationAssembler:
                 dpsi = math.remainder(b[3] - a[3], 2.0 * math.pi)
                 return a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2]), a[3] + w * dpsi
         return h[-1][1:]  # pragma: no cover
+
+
+def _nearest(samples: deque, t_s: float, max_skew_s: float):
+    best = None
+    for sample in reversed(samples):
+        d = abs(sample[0] - t_s)
+        if d <= max_skew_s and (best is None or d < abs(best[0] - t_s)):
+            best = sample
+        if sample[0] < t_s - max_skew_s:
+            break
+    return best

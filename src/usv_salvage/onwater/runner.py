@@ -64,6 +64,8 @@ class RunSummary:
     missed_deadlines: int = 0
     max_lateness_s: float = 0.0
     max_work_s: float = 0.0
+    work_p50_s: float = 0.0  # per-period work (companion seconds; divide by time_scale for wall time)
+    work_p99_s: float = 0.0
     state: str = ""
     reason: str = ""
     events: list[tuple[float, str]] = field(default_factory=list)
@@ -122,22 +124,25 @@ class Companion:
             raise ParameterError("target", None, "a target feed (or a trial plan)", "companion")
         self.period_s = 1.0 / float(rate_hz)
         self.rate_hz = float(rate_hz)
-        self.clock: Clock = clock if clock is not None else ScaledClock(time_scale)
-        self.time_scale = float(self.clock.scale)
-        self.link = connect if isinstance(connect, MavlinkLink) else MavlinkLink(connect)
-        self.feed = target if target is not None else TargetFeed()
-        self.feed.time_scale = self.time_scale
-        self.nav = NavigationAssembler(datum)
         self.controller_class = controller_class
         self.trial = trial
-        self.trial_log_path = Path(trial_log_path) if trial_log_path is not None else None
-        self.trial_log: TrialLog | None = None
         self.core = CompanionCore(
             self.settings,
             controller_factory_for(boat, controller_class, trial),
             boat.vessel.n_max_rps,
             boat.autopilot,
         )
+        # before the link opens: an autopilot streaming into a link nobody reads slows its
+        # streams down (ArduPilot does), and the clock starts after the compilation
+        self.warm_up()
+        self.clock: Clock = clock if clock is not None else ScaledClock(time_scale)
+        self.time_scale = float(self.clock.scale)
+        self.link = connect if isinstance(connect, MavlinkLink) else MavlinkLink(connect)
+        self.feed = target if target is not None else TargetFeed()
+        self.feed.time_scale = self.time_scale
+        self.nav = NavigationAssembler(datum)
+        self.trial_log_path = Path(trial_log_path) if trial_log_path is not None else None
+        self.trial_log: TrialLog | None = None
         self.on_cycle = on_cycle
         self.say = say or (lambda _m: None)
         self.log_path = Path(log_path) if log_path is not None else None
@@ -156,7 +161,11 @@ class Companion:
         self.summary = RunSummary()
         self._target_xy: tuple[float, float] | None = None
         self._last_target_fix = -math.inf
-        self._servo: deque[tuple[float, int, int]] = deque(maxlen=64)  # companion time, left, right
+        self._work: list[float] = []
+        self._sent: deque[tuple[float, tuple[float, float], tuple[float, float]]] = deque(maxlen=256)
+        self._last_row_stamp = -math.inf
+        self._trial_start_stamp: float | None = None
+        self._servo: deque[tuple[float, int, int]] = deque(maxlen=64)  # autopilot stamp, left, right
 
     # --- control --------------------------------------------------------------------------------
 
@@ -201,8 +210,8 @@ class Companion:
     # --- the loop -------------------------------------------------------------------------------
 
     def warm_up(self) -> None:
-        """Build a controller and run it once on a made-up state, so that nothing is compiled inside
-        the timed loop (Numba compiles on first use)."""
+        """Build a controller and run it on made-up states, so that nothing is compiled inside the
+        timed loop (Numba compiles on first use). Done on construction, before the link opens."""
         from usv_salvage.types import VesselState
 
         if self.trial is not None:
@@ -215,7 +224,6 @@ class Companion:
                 pass
 
     def run(self, duration_s: float | None = None) -> RunSummary:
-        self.warm_up()
         old = self._install_signals()
         if self.log_path is not None:
             self.recorder = FlightRecorder(self.log_path, self.meta())
@@ -242,6 +250,7 @@ class Companion:
                 end = self.clock.now()
                 s.cycles += 1
                 s.max_work_s = max(s.max_work_s, end - start)
+                self._work.append(end - start)
                 if end > deadline:
                     s.missed_deadlines += 1
                     s.max_lateness_s = max(s.max_lateness_s, end - deadline)
@@ -262,6 +271,10 @@ class Companion:
         if cmd.kind != "none":
             self._event(now, f"exit ({self.stop_reason or 'stopped'}): sent {cmd.kind}")
         s = self.summary
+        if self._work:
+            w = sorted(self._work)
+            s.work_p50_s = w[len(w) // 2]
+            s.work_p99_s = w[min(len(w) - 1, int(0.99 * len(w)))]
         s.feed = self.feed.counters()
         s.link_errors.update(dict(self.link.errors))
         s.nav_rejected = dict(self.nav.rejected)
@@ -321,7 +334,7 @@ class Companion:
             ap = self.boat.autopilot
             left = int(getattr(msg, f"servo{ap.left_servo}_raw"))
             right = int(getattr(msg, f"servo{ap.right_servo}_raw"))
-            t_servo = self.nav.sync.to_companion(int(msg.time_usec) * 1e-6)
+            t_servo = int(msg.time_usec) * 1e-6  # the autopilot's stamp, mapped when used
             if not self._servo or t_servo > self._servo[-1][0]:
                 self._servo.append((t_servo, left, right))
         elif mtype == "PARAM_VALUE":
@@ -417,7 +430,7 @@ class Companion:
             self._event(now, e)
         self._record(now, inputs, out, obs, fix)
         if self.trial is not None:
-            self._trial_row(inputs, out, fix)
+            self._trial_rows(inputs, out)
         if self.on_cycle is not None:
             self.on_cycle(inputs, out)
         if out.control is not None and out.control.phase == "trial_done":
@@ -428,38 +441,47 @@ class Companion:
     def servo_outputs(self, t_s: float) -> tuple[int, int] | None:
         """The thrust servos' PWM as the autopilot reported it last at or before t_s (companion
         clock), if that report is at most SERVO_MAX_AGE_S older than t_s."""
+        t_s = t_s - self.nav.sync.offset_s  # servo reports keep the autopilot's stamps
         for ts, left, right in reversed(self._servo):
             if ts <= t_s + 1e-9:
                 return (left, right) if t_s - ts <= SERVO_MAX_AGE_S else None
         return None
 
-    def _trial_row(self, inputs: CycleInputs, out: CycleOutputs, fix: Any) -> None:
-        """One identification-log row per new navigation sample while the plan runs."""
-        if self.trial_log is None or out.state != "active" or fix is None:
-            return
-        if inputs.nav_age_s is None or inputs.nav_age_s > self.settings.nav_timeout_s:
-            return
+    def _trial_rows(self, inputs: CycleInputs, out: CycleOutputs) -> None:
+        """Identification-log rows: one per position sample received since the last row (all of
+        them, also those a late period reads in a burst), while the plan runs and the companion
+        has control. Each row pairs the sample with the servo report at its time and with the
+        command in effect then."""
         start = self.core.controller.start.get("t_s") if self.core.controller is not None else None
-        if start is None:
+        if self.trial_log is None or start is None:
             return
         ap, n_max = self.boat.autopilot, self.boat.vessel.n_max_rps
         cmd = out.command
         n_cmd = (0.0, 0.0)
         if out.control is not None and cmd.kind == "rc":
             n_cmd = (out.control.propellers.n_left_rps, out.control.propellers.n_right_rps)
-        servo = self.servo_outputs(fix.measured_s)  # at the navigation sample's time
-        predicted = servo is None
-        if servo is None:
-            if cmd.kind == "rc":
-                servo = (
-                    ap.servo_pwm_for_motor(cmd.motor_left, ap.left_reversed),
-                    ap.servo_pwm_for_motor(cmd.motor_right, ap.right_reversed),
-                )
-            else:
-                servo = (ap.servo_trim_us, ap.servo_trim_us)
-        n_applied = (ap.n_for_servo_pwm(servo[0], n_max), ap.n_for_servo_pwm(servo[1], n_max))
-        if fix.measured_s >= start:
-            self.trial_log.row(fix.measured_s - start, fix.state, n_applied, n_cmd, predicted)
+        if cmd.kind == "rc":
+            predicted_servo = (
+                ap.servo_pwm_for_motor(cmd.motor_left, ap.left_reversed),
+                ap.servo_pwm_for_motor(cmd.motor_right, ap.right_reversed),
+            )
+            self._sent.append((inputs.t_s, n_cmd, predicted_servo))
+        if out.state != "active":
+            return
+        offset = self.nav.sync.offset_s
+        if self._trial_start_stamp is None:  # rows are timed by the autopilot's clock
+            self._trial_start_stamp = start - offset
+        for stamp, state in self.nav.states_since(max(self._last_row_stamp, self._trial_start_stamp)):
+            self._last_row_stamp = stamp
+            t = stamp + offset  # companion clock, to find the command in effect and the servo report
+            in_effect = next((c for c in reversed(self._sent) if c[0] <= t + 1e-9), None)
+            cmd_n, cmd_servo = (in_effect[1], in_effect[2]) if in_effect else ((0.0, 0.0), None)
+            servo = self.servo_outputs(t)
+            predicted = servo is None
+            if servo is None:
+                servo = cmd_servo or (ap.servo_trim_us, ap.servo_trim_us)
+            n_applied = (ap.n_for_servo_pwm(servo[0], n_max), ap.n_for_servo_pwm(servo[1], n_max))
+            self.trial_log.row(stamp - self._trial_start_stamp, state, n_applied, cmd_n, predicted)
 
     def _check_parameters(self, now: float) -> None:
         if self.settings.output != "thrust" or not self.boat.autopilot.check_parameters or not self.params:
