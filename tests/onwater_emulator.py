@@ -525,3 +525,45 @@ class EmulatorProcess:
             self.result = self.call("stop")
             self.proc.join(timeout=10)
         return self.result
+
+
+def main(argv=None) -> int:
+    """A desk demo and the README's replay figure: the companion against the lockstep emulator
+    (paper-sim, a target drifting with a 0.2 m/s current), writing a flight log.
+
+        python tests/onwater_emulator.py run.mcap --output guided --duration-s 150
+        usv-salvage replay run.mcap
+    """
+    import argparse
+    import math as _m
+
+    from onwater_harness import capture_figures
+    from usv_salvage.onwater import Companion, CompanionSettings, load_companion_boat
+    from usv_salvage.sim import TargetMotion
+
+    ap = argparse.ArgumentParser(description=main.__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("log")
+    ap.add_argument("--output", choices=("guided", "thrust"), default="guided")
+    ap.add_argument("--duration-s", type=float, default=150.0)
+    ap.add_argument("--boat", default="paper-sim")
+    args = ap.parse_args(argv)
+    boat = load_companion_boat(args.boat)
+    current = Environment.from_current(0.2, _m.pi / 4)
+    target = TargetMotion(30.0, 12.0, current.current_x_mps, current.current_y_mps)
+    world = LockstepWorld(boat.vessel, target, initial=VesselState(), environment=current,
+                          autopilot=boat.autopilot)
+    comp = Companion(world.companion_port, boat, world.feed, CompanionSettings(output=args.output, arm=True),
+                     log_path=args.log, clock=world.clock)
+    s = comp.run(args.duration_s)
+    fig = capture_figures(world.track(), boat.salvage.workspace_radius_m)
+    print(f"{s.cycles} periods; ground truth: first capture {fig.first_capture_s:.1f} s, final distance "
+          f"{fig.final_distance_m:.2f} m, captured at the end: {fig.captured_at_end}; log: {args.log}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys as _sys
+
+    _sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    raise SystemExit(main())
