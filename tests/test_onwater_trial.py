@@ -86,6 +86,8 @@ def test_the_player_keeps_its_clock_across_a_rebuild():
 
 def test_cli_trial_arguments_are_checked(tmp_path):
     plan = write_plan(tmp_path / "p.csv", plan_rows())
+    bad_ap = tmp_path / "esc.toml"
+    bad_ap.write_text("[autopilot]\npwm_range_us = 0\n")
     base = [sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect", "udpout:127.0.0.1:9",
             "--boat", "paper-sim"]
     cases = [
@@ -93,6 +95,9 @@ def test_cli_trial_arguments_are_checked(tmp_path):
         (["--trial", str(plan), "--log-csv", str(tmp_path / "l.csv"), "--output", "guided"], "output"),
         (["--log-csv", str(tmp_path / "l.csv"), "--target", "udp:127.0.0.1:0"], "log-csv"),
         ([], "target"),
+        (["--trial", str(plan), "--log-csv", str(tmp_path / "l.csv"), "--n-max-rps", "15"], "n-max-rps"),
+        (["--trial", str(plan), "--log-csv", str(tmp_path / "l.csv"), "--autopilot", str(bad_ap)],
+         "autopilot.pwm_range_us"),
         (["--trial", str(tmp_path / "missing.csv"), "--log-csv", str(tmp_path / "l.csv")], "missing.csv"),
     ]
     for extra, word in cases:
@@ -101,15 +106,16 @@ def test_cli_trial_arguments_are_checked(tmp_path):
 
 
 class Trial:
-    def __init__(self, tmp_path, rows=None, **emulator_kw):
-        self.world = LockstepWorld(BOAT.vessel, None, initial=VesselState(), **emulator_kw)
+    def __init__(self, tmp_path, rows=None, boat=BOAT, **emulator_kw):
+        self.world = LockstepWorld(BOAT.vessel, None, initial=VesselState(), autopilot=boat.autopilot,
+                                   **emulator_kw)
         self.emu = self.world.emu
         self.plan = TrialPlan.from_rows(rows or plan_rows())
         self.csv = tmp_path / "trial.csv"
         self.mcap = tmp_path / "trial.mcap"
         self.cycles = []
         settings = CompanionSettings(output="thrust", arm=True)
-        self.comp = Companion(self.world.companion_port, BOAT, None, settings,
+        self.comp = Companion(self.world.companion_port, boat, None, settings,
                               log_path=self.mcap, clock=self.world.clock, trial=self.plan,
                               trial_log_path=self.csv, on_cycle=lambda i, o: self.cycles.append((i, o)))
 
@@ -224,3 +230,25 @@ def test_a_stalled_period_loses_no_row(tmp_path):
     t = [r[0] for r in tr.rows if stall - 1.0 <= r[0] <= stall + 3.0]
     gaps = [b - a for a, b in zip(t, t[1:], strict=False)]
     assert len(t) >= 39 and max(gaps) < 0.1 + 1e-6
+
+
+def test_a_trial_before_the_boat_has_a_model(tmp_path):
+    """No boat.toml yet: the trial needs only n_max and the ESC calibration (--n-max-rps,
+    --autopilot FILE); the log replays and draws."""
+    from usv_salvage.onwater.boat import read_autopilot_file, trial_boat
+
+    esc = tmp_path / "esc.toml"
+    esc.write_text("[autopilot]\nn_rps = [-15, 0, 15]\npwm_us = [1100, 1500, 1900]\n")
+    boat = trial_boat(N_MAX, read_autopilot_file(esc))
+    tr = Trial(tmp_path, boat=boat)
+    s = tr.run()
+    assert tr.comp.stop_reason == "trial complete" and s.trial_rows >= 390
+    steady = [r for r in tr.rows if 5.0 <= r[0] <= 14.5]
+    assert all(abs(r[7] - 10.0) <= 0.2 for r in steady)  # 10 r/s through the table: servo 1767 us
+    r = subprocess.run([sys.executable, "-m", "usv_salvage.cli", "replay", str(tr.mcap), "--out",
+                        str(tmp_path / "replay")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "reproduced exactly" in r.stdout, r.stdout + r.stderr
+    with pytest.raises(ParameterError, match="n_max_rps"):
+        trial_boat(0.0)
+    with pytest.raises(ParameterError, match="boat model"):
+        Companion(tr.world.companion_port, boat, None, CompanionSettings(output="thrust"))

@@ -49,10 +49,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--boat",
-        required=True,
+        default=None,
         metavar="BOAT",
-        help="boat preset (paper-sim, paper-experiment) or a directory with boat.toml written by "
-        "`usv-salvage onboard` (its optional [autopilot] section gives the thrust calibration)",
+        help="boat preset (paper-sim, small-boat, ...) or a directory with boat.toml written by "
+        "`usv-salvage onboard` (its optional [autopilot] section gives the thrust calibration); "
+        "not needed for --trial with --n-max-rps",
+    )
+    p.add_argument(
+        "--autopilot",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="thrust calibration: a TOML file with an [autopilot] table (pwm_neutral_us, pwm_range_us "
+        "or n_rps/pwm_us, servos, RC ranges; see README 'On the water'); replaces the boat's",
+    )
+    p.add_argument(
+        "--n-max-rps",
+        type=float,
+        default=None,
+        metavar="N",
+        help="with --trial and no --boat: the propeller speed limit the plan and the calibration use",
     )
     p.add_argument(
         "--target",
@@ -158,6 +174,7 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
     from usv_salvage.cli import print_json
     from usv_salvage.errors import ParameterError
     from usv_salvage.onwater import Companion, CompanionSettings, Datum, UdpTargetFeed, load_companion_boat
+    from usv_salvage.onwater.boat import read_autopilot_file, trial_boat, with_autopilot
     from usv_salvage.onwater.trial import TrialPlan
 
     if args.trial is not None:
@@ -175,7 +192,17 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
                 "target", None, "a target feed udp:HOST:PORT (or --trial PLAN.csv)", "mavlink"
             )
         output = args.output or "guided"
-    boat = load_companion_boat(args.boat)
+    if args.boat is None:
+        if args.trial is None or args.n_max_rps is None:
+            raise ParameterError("boat", None, "a boat (--boat), or --trial with --n-max-rps", "mavlink")
+        boat = trial_boat(args.n_max_rps)
+    elif args.n_max_rps is not None:
+        raise ParameterError("n-max-rps", args.n_max_rps, "only without --boat (the boat gives n_max)",
+                             "mavlink")
+    else:
+        boat = load_companion_boat(args.boat)
+    if args.autopilot is not None:
+        boat = with_autopilot(boat, read_autopilot_file(args.autopilot))
     trial = TrialPlan.from_csv(args.trial) if args.trial is not None else None
     feed = UdpTargetFeed(args.target, max_age_s=args.max_target_age_s) if args.target else None
     settings = CompanionSettings(output=output, arm=args.arm)

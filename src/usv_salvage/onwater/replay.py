@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from usv_salvage.onwater.autopilot import AutopilotConfig
-from usv_salvage.onwater.boat import CompanionBoat
+from usv_salvage.onwater.boat import CompanionBoat, trial_boat
 from usv_salvage.onwater.core import CompanionCore, CompanionSettings, CycleInputs
 from usv_salvage.onwater.recorder import dumps, read_log
 from usv_salvage.onwater.runner import controller_factory_for
@@ -51,12 +51,15 @@ class ReplayReport:
 
 
 def boat_from_meta(meta: dict[str, Any]) -> CompanionBoat:
+    autopilot = AutopilotConfig.from_mapping(meta["autopilot"])
+    if meta.get("vessel") is None:  # a trial run before the boat had a model
+        return trial_boat(meta["n_max_rps"], autopilot)
     return CompanionBoat(
         meta["boat"],
         vessel_from_mapping(meta["vessel"]),
         ControllerGains.from_mapping(meta["gains"]),
         SalvageParams.from_mapping(meta["salvage"]),
-        AutopilotConfig.from_mapping(meta["autopilot"]),
+        autopilot,
     )
 
 
@@ -88,7 +91,7 @@ def replay_log(path: str | Path) -> tuple[ReplayReport, SimResult]:
     core = CompanionCore(
         CompanionSettings(**meta["settings"]),
         controller_factory_for(boat, _controller_class(meta["controller_class"]), trial),
-        boat.vessel.n_max_rps,
+        boat.n_max_rps,
         boat.autopilot,
     )
     rep = ReplayReport()
@@ -145,12 +148,14 @@ def result_from_cycles(meta: dict[str, Any], cycles: list[dict[str, Any]], boat:
             target[k] = xy
     have = ~np.isnan(target[:, 0])
     target_xy = None
-    summary: dict[str, Any] = {
-        "workspace_radius_m": boat.salvage.workspace_radius_m,
-        "aux_radius_m": boat.salvage.aux_radius_m,
-        "hull_length_m": boat.vessel.length_m,
-        "hull_beam_m": boat.vessel.beam_m,
-    }
+    summary: dict[str, Any] = {}
+    if boat.salvage is not None and boat.vessel is not None:
+        summary.update(
+            workspace_radius_m=boat.salvage.workspace_radius_m,
+            aux_radius_m=boat.salvage.aux_radius_m,
+            hull_length_m=boat.vessel.length_m,
+            hull_beam_m=boat.vessel.beam_m,
+        )
     if have.any():
         first = int(np.argmax(have))
         target[:first] = target[first]

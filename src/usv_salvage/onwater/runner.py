@@ -116,7 +116,10 @@ class Companion:
             if self.settings.output != "thrust":
                 raise ParameterError("output", self.settings.output, "thrust (a trial plan commands the "
                                      "propellers directly)", "companion")
-            trial.check_limits(boat.vessel.n_max_rps)
+            trial.check_limits(boat.n_max_rps)
+        elif boat.is_trial_only:
+            raise ParameterError("boat", boat.name, "a boat model (--boat) to run a mission; a trial "
+                                 "boat only plays a trial plan", "companion")
         elif trial_log_path is not None:
             raise ParameterError("trial_log_path", str(trial_log_path), "a trial plan to record (--trial)",
                                  "companion")
@@ -129,7 +132,7 @@ class Companion:
         self.core = CompanionCore(
             self.settings,
             controller_factory_for(boat, controller_class, trial),
-            boat.vessel.n_max_rps,
+            boat.n_max_rps,
             boat.autopilot,
         )
         # before the link opens: an autopilot streaming into a link nobody reads slows its
@@ -194,9 +197,10 @@ class Companion:
             "format": "usv-salvage flight log 1",
             "package_version": getattr(usv_salvage, "__version__", ""),
             "boat": b.name,
-            "vessel": vessel_to_dict(b.vessel),
-            "gains": b.gains.to_dict(),
-            "salvage": b.salvage.to_dict(),
+            "vessel": None if b.vessel is None else vessel_to_dict(b.vessel),
+            "gains": None if b.gains is None else b.gains.to_dict(),
+            "salvage": None if b.salvage is None else b.salvage.to_dict(),
+            "n_max_rps": b.n_max_rps,
             "autopilot": b.autopilot.to_dict(),
             "settings": self.settings.to_dict(),
             "rate_hz": self.rate_hz,
@@ -455,7 +459,7 @@ class Companion:
         start = self.core.controller.start.get("t_s") if self.core.controller is not None else None
         if self.trial_log is None or start is None:
             return
-        ap, n_max = self.boat.autopilot, self.boat.vessel.n_max_rps
+        ap, n_max = self.boat.autopilot, self.boat.n_max_rps
         cmd = out.command
         n_cmd = (0.0, 0.0)
         if out.control is not None and cmd.kind == "rc":
