@@ -180,7 +180,7 @@ def main() -> None:
     op = comp = sender = None
     try:
         datum = Datum(*HOME)
-        boat = load_companion_boat(a["boat"])
+        boat = load_companion_boat(a["boat"]) if a.get("boat") else None
         target0 = datum.to_local(*datum.to_geodetic(a.get("x0", 0.0), a.get("y0", 0.0)))  # given by lat/lon
         t_ref = {"t0": None}
 
@@ -192,8 +192,11 @@ def main() -> None:
         # the companion starts while SITL boots (its warm-up overlaps the boot); without --arm: the
         # operator arms once SITL runs at the test's speed and the companion has its mode
         cmd = [sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect", "tcp:127.0.0.1:5760",
-               "--boat", str(a["boat"]), "--output", a["output"], "--time-scale", str(speedup),
+               "--output", a["output"], "--time-scale", str(speedup),
                "--duration-s", str(a["duration_s"]), f"--datum={HOME[0]},{HOME[1]}", "--json", "--quiet"]
+        cmd += ["--boat", str(a["boat"])] if a.get("boat") else ["--n-max-rps", str(a["n_max_rps"])]
+        if a.get("autopilot"):
+            cmd += ["--autopilot", a["autopilot"]]
         if a.get("log"):
             cmd += ["--log", a["log"]]
         port = None
@@ -260,7 +263,13 @@ def main() -> None:
             out["states"] = sorted({o["state"] for o in outs})
             sent_rc = {(o["command"]["steering_pwm_us"], o["command"]["throttle_pwm_us"])
                        for o in outs if o["command"].get("kind") == "rc"}
-            errors, from_companion = mixer_check(op.rc, op.servo, boat.autopilot, sent_rc)
+            ap = boat.autopilot if boat is not None else None
+            if ap is None:
+                from usv_salvage.onwater.autopilot import AutopilotConfig
+                from usv_salvage.onwater.boat import read_autopilot_file
+
+                ap = read_autopilot_file(a["autopilot"]) if a.get("autopilot") else AutopilotConfig()
+            errors, from_companion = mixer_check(op.rc, op.servo, ap, sent_rc)
             out["servo_samples"] = len(errors)
             out["servo_max_error_us"] = max(errors) if errors else None
     finally:
