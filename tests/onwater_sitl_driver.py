@@ -191,7 +191,8 @@ def main() -> None:
 
         # the companion starts while SITL boots (its warm-up overlaps the boot); without --arm: the
         # operator arms once SITL runs at the test's speed and the companion has its mode
-        cmd = [sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect", "tcp:127.0.0.1:5760",
+        prefix = a.get("companion_cmd", [sys.executable, "-m", "usv_salvage.cli", "mavlink"])
+        cmd = [*prefix, "--connect", "tcp:127.0.0.1:5760",
                "--output", a["output"], "--time-scale", str(speedup),
                "--duration-s", str(a["duration_s"]), f"--datum={HOME[0]},{HOME[1]}", "--json", "--quiet"]
         cmd += ["--boat", str(a["boat"])] if a.get("boat") else ["--n-max-rps", str(a["n_max_rps"])]
