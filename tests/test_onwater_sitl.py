@@ -4,12 +4,11 @@ The binary comes from env USV_SALVAGE_ARDUROVER (the binary or its folder), `../
 relative to the repository root, or /work/shared/ardupilot; each run starts from a fresh temp
 dir inside `unshare -n` (root needed). Skipped, with the reason, where neither exists.
 
-Timing: SITL runs `SPEEDUP` times faster than real time and the companion (`usv-salvage mavlink`,
-its own process, as a user runs it) at the same `--time-scale`, so one 0.1 s control period is
-25 ms of wall time. Measured on this 2-core machine at load average 6-7: 0-3 missed deadlines in
-900-2000 periods, per-period work 2-3 ms (median) and 8-16 ms (99th percentile) of wall time
-(the companion's own summary, printed by each test). At speedup 10 the same runs missed 12-40 %.
-The assertions are about behaviour, never about wall time."""
+Timing: SITL boots at 20x until its EKF has a position, then runs `SPEEDUP` times faster than
+real time, and the companion (`usv-salvage mavlink`, its own process, as a user runs it) at the
+same `--time-scale`: one 0.1 s control period is 25 ms of wall time, which a loaded 2-core
+machine keeps (figures in docs/decisions.md, "SITL tests"; each test prints the companion's own
+deadline and work figures). The assertions are about behaviour, never about wall time."""
 
 from __future__ import annotations
 

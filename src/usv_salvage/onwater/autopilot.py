@@ -6,26 +6,35 @@ a propeller command n maps to servo PWM `pwm_neutral_us + pwm_range_us * n / n_m
 1500 + 500 n / n_max; left propeller on servo 1, right on servo 3), or through a table
 (`n_rps`, `pwm_us`, strictly increasing, interpolated linearly, clamped at its ends).
 
-ArduPilot Rover in MANUAL (read from Rover/mode.cpp and AR_Motors/AP_MotorsUGV.cpp):
+ArduPilot Rover in MANUAL (Rover/mode_manual.cpp, Rover/mode.cpp, AR_Motors/AP_MotorsUGV.cpp):
 1. RC input -> control value: steering in +-4500, throttle in +-100, integer, with a dead zone
    around trim: c = trunc(high * (pwm - (trim + dz)) / (max - (trim + dz))) above it, alike below.
 2. Pilot steer type (`PILOT_STEER_TYPE`): 0/2 (default) reverses the steering when the throttle
    is negative; 3 leaves it; 1 ("two paddles") reads ch1 as the left and ch3 as the right motor.
    If |t| + |s| > 1 both are scaled down (skid steering).
-3. Throttle slew (`MOT_SLEWRATE`, %/s); if the slew-limited throttle has the other sign than the
-   pilot's, types 0/2 flip the steering again: the net steering sign follows the sign of the
-   slew-limited throttle.
-4. Mixer (thrust asymmetry 1): t, s in [-1, 1]; if |t| + |s| > 1, s is scaled by 1 / (|t| + |s|)
-   and t set to +-(1 - |s|); left = t + s, right = t - s.
-5. Servo: pwm = trim + m (max - trim) for m >= 0, trim + m (trim - min) below (reversed: -m).
+3. Throttle slew (`MOT_SLEWRATE`, %/s of the throttle, default 100): the common-mode throttle
+   moves at most that fast (a step to 57 % takes 0.57 s: measured on SITL, 500 us/s on the
+   servos); while the slew-limited throttle has the other sign than the pilot's, types 0/2 flip
+   the steering again. Thrust mode needs `MOT_SLEWRATE 0`: the boat's own propeller limits are in
+   the vessel model, and with the slew the servos lag the commands by up to 2 s (this was the
+   median 160 us "mixer error" once measured on SITL; with 0 the error is <= 1 us).
+4. Mixer (`MOT_THST_ASYM` 1; `MOT_STR_THR_MIX` only matters when saturated, which the
+   inversion never is): t, s in [-1, 1]; if |t| + |s| > 1, s is scaled by 1 / (|t| + |s|) and
+   t set to +-(1 - |s|); left = t + s, right = t - s.
+5. Servo: pwm = trim + m (max - trim) for m >= 0, trim + m (trim - min) below (reversed: -m);
+   ArduPilot truncates towards trim (< 1 us).
+`MANUAL_STR_EXPO` (0), `MOT_THST_EXPO` (0), `MOT_THR_MIN` (0) and `MOT_THR_MAX` (100) must
+have their defaults; `expected_parameters` lists every parameter the inversion assumes, and the
+companion reads them and warns about any that differs.
 
 The inversion (`rc_override_for`): m_left, m_right from the calibration and step 5 inverted;
 t = (m_l + m_r) / 2, s = (m_l - m_r) / 2 (then |t| + |s| = max(|m_l|, |m_r|) <= 1, so steps 2
 and 4 never scale); the steering sign pre-flipped for types 0/2 when t < 0; each control value
-rounded to the integer ArduPilot uses and the smallest PWM whose truncation gives it. Exact
-except while ArduPilot's throttle slew is still crossing zero (step 3, a few tens of ms after a
-reversal of the common-mode thrust), and to the 1 us resolution of the steering PWM (~0.2 %).
-`skid_steer_servo_outputs` is the forward model (steps 1-5), used by the tests and the emulator.
+rounded to the integer ArduPilot uses and the smallest PWM whose truncation gives it. Exact to
+the control values' resolution (1 % throttle, 1/4500 steering; tested against the forward model)
+and, on ArduPilot SITL with `MOT_SLEWRATE 0`, within 1 us of SERVO_OUTPUT_RAW on every steady
+sample (`tests/test_onwater_sitl.py`). `skid_steer_servo_outputs` is the forward model (steps
+1, 2, 4, 5), used by the tests and the emulator.
 """
 
 from __future__ import annotations
