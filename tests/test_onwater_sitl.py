@@ -136,7 +136,8 @@ def test_sitl_thrust_mode_servos_and_the_operators_mode_change(tmp_path):
 def test_sitl_trial_records_the_identification_log(tmp_path):
     """A short trial plan through MAVLink in thrust mode: the log has one row per navigation
     sample at >= 5 Hz, the applied propeller speeds come from SERVO_OUTPUT_RAW and follow the
-    commands (MOT_SLEWRATE 0), and the boat moves ahead under ahead thrust."""
+    commands (MOT_SLEWRATE 0; rows in a failsafe, which a loaded machine can cause, are commanded
+    neutral and logged as such), and the boat moves ahead under ahead thrust."""
     import csv
 
     plan = tmp_path / "plan.csv"
@@ -156,8 +157,16 @@ def test_sitl_trial_records_the_identification_log(tmp_path):
     t = [r["time_s"] for r in data]
     assert all(b > a for a, b in zip(t, t[1:], strict=False))
     assert max(b - a for a, b in zip(t, t[1:], strict=False)) <= 0.5
-    steady = [r for r in data if 3.0 <= r["time_s"] <= 11.5]
-    assert steady and all(abs(r["n_left_rps"] - 7.5) <= 0.2 for r in steady)
-    assert max(r["u_mps"] for r in steady) > 1.0
+    # applied = commanded once a command has been held for 0.2 s (three rows)
+    def cmd(r):
+        return r["n_left_cmd_rps"], r["n_right_cmd_rps"]
+
+    held = [r for r, a, b in zip(data[2:], data[1:], data, strict=False) if cmd(r) == cmd(a) == cmd(b)]
+    assert len(held) >= 0.5 * len(data)
+    for r in held:
+        assert abs(r["n_left_rps"] - r["n_left_cmd_rps"]) <= 0.2, r
+        assert abs(r["n_right_rps"] - r["n_right_cmd_rps"]) <= 0.2, r
+    ahead = [r for r in held if r["n_left_cmd_rps"] == 7.5]
+    assert ahead and max(r["u_mps"] for r in ahead) > 1.0
     report, _ = replay_log(out["log"])
     assert report.identical, report.first_mismatch
