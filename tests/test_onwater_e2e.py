@@ -258,17 +258,17 @@ def test_a_boat_directory_with_its_own_thrust_calibration(tmp_path):
     assert fig.first_capture_s is not None and fig.captured_at_end
 
 
-def test_cli_rejects_a_bad_autopilot_section_naming_the_field(tmp_path):
+def test_cli_rejects_a_bad_autopilot_section_naming_the_field(tmp_path, capsys):
+    from usv_salvage.cli import main
+
     boat_dir = tmp_path / "bad"
     boat_dir.mkdir()
     text = (load_boat_text("paper-sim") + "\n[autopilot]\npwm_range_us = -5\n")
     (boat_dir / "boat.toml").write_text(text)
-    r = subprocess.run(
-        [sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect", "udpout:127.0.0.1:9", "--boat",
-         str(boat_dir), "--target", "udp:127.0.0.1:0"],
-        capture_output=True, text=True, timeout=120,
-    )
-    assert r.returncode == 2 and "autopilot.pwm_range_us" in r.stderr and "Traceback" not in r.stderr
+    code = main(["mavlink", "--connect", "udpout:127.0.0.1:9", "--boat", str(boat_dir), "--target",
+                 "udp:127.0.0.1:0"])
+    err = capsys.readouterr().err
+    assert code == 2 and "autopilot.pwm_range_us" in err and str(boat_dir) in err
 
 
 def load_boat_text(name: str) -> str:

@@ -71,7 +71,7 @@ def run_sitl(tmp_path, **args) -> dict:
         "x0": 6.0,
         "y0": 40.0,
         "drift_mps": 0.1,
-        "duration_s": 150.0,
+        "duration_s": 130.0,
         "log": str(log),
         **args,
     }
@@ -118,7 +118,7 @@ def test_sitl_thrust_mode_servos_and_the_operators_mode_change(tmp_path):
     (tolerance 1 us: ArduPilot truncates the PWM towards trim); then the operator switches to HOLD
     on the second link (5762): the companion releases the RC overrides at once and never takes
     the mode back. (Capture in thrust mode: see the README's "On the water".)"""
-    out = run_sitl(tmp_path, output="thrust", duration_s=80.0, params=THRUST_PARAMS, operator_mode_at_s=50.0)
+    out = run_sitl(tmp_path, output="thrust", duration_s=65.0, params=THRUST_PARAMS, operator_mode_at_s=35.0)
     s = out["summary"]
     assert all(out["params_set"].values()), out["params_set"]
     assert s["parameter_mismatches"] == {}

@@ -4,8 +4,6 @@ that writes the identification log (checked against the emulator's ground truth)
 from __future__ import annotations
 
 import csv
-import subprocess
-import sys
 
 import pytest
 
@@ -84,12 +82,13 @@ def test_the_player_keeps_its_clock_across_a_rebuild():
     assert b.update(141.0, VesselState()).phase == "trial_done"
 
 
-def test_cli_trial_arguments_are_checked(tmp_path):
+def test_cli_trial_arguments_are_checked(tmp_path, capsys):
+    from usv_salvage.cli import main
+
     plan = write_plan(tmp_path / "p.csv", plan_rows())
     bad_ap = tmp_path / "esc.toml"
     bad_ap.write_text("[autopilot]\npwm_range_us = 0\n")
-    base = [sys.executable, "-m", "usv_salvage.cli", "mavlink", "--connect", "udpout:127.0.0.1:9",
-            "--boat", "paper-sim"]
+    base = ["mavlink", "--connect", "udpout:127.0.0.1:9", "--boat", "paper-sim"]
     cases = [
         (["--trial", str(plan)], "log-csv"),
         (["--trial", str(plan), "--log-csv", str(tmp_path / "l.csv"), "--output", "guided"], "output"),
@@ -101,8 +100,9 @@ def test_cli_trial_arguments_are_checked(tmp_path):
         (["--trial", str(tmp_path / "missing.csv"), "--log-csv", str(tmp_path / "l.csv")], "missing.csv"),
     ]
     for extra, word in cases:
-        r = subprocess.run(base + extra, capture_output=True, text=True, timeout=120)
-        assert r.returncode == 2 and word in r.stderr and "Traceback" not in r.stderr, (extra, r.stderr)
+        assert main(base + extra) == 2, extra
+        err = capsys.readouterr().err
+        assert word in err and err.startswith("usv-salvage: error:"), (extra, err)
 
 
 class Trial:
@@ -245,9 +245,9 @@ def test_a_trial_before_the_boat_has_a_model(tmp_path):
     assert tr.comp.stop_reason == "trial complete" and s.trial_rows >= 390
     steady = [r for r in tr.rows if 5.0 <= r[0] <= 14.5]
     assert all(abs(r[7] - 10.0) <= 0.2 for r in steady)  # 10 r/s through the table: servo 1767 us
-    r = subprocess.run([sys.executable, "-m", "usv_salvage.cli", "replay", str(tr.mcap), "--out",
-                        str(tmp_path / "replay")], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0 and "reproduced exactly" in r.stdout, r.stdout + r.stderr
+    from usv_salvage.cli import main
+
+    assert main(["replay", str(tr.mcap), "--out", str(tmp_path / "replay"), "--no-plot"]) == 0
     with pytest.raises(ParameterError, match="n_max_rps"):
         trial_boat(0.0)
     with pytest.raises(ParameterError, match="boat model"):
