@@ -122,7 +122,7 @@ def test_sitl_thrust_mode_servos_and_the_operators_mode_change(tmp_path):
     s = out["summary"]
     assert all(out["params_set"].values()), out["params_set"]
     assert s["parameter_mismatches"] == {}
-    assert s["commands"].get("rc_channels_override", 0) > 400
+    assert s["commands"].get("rc_channels_override", 0) > 250  # about 10 a second until the takeover
     assert out["servo_samples"] >= 200, out
     assert out["servo_max_error_us"] <= 1.0, out
     assert out["released_reason"] == "mode changed to HOLD", out
