@@ -13,6 +13,15 @@ from usv_salvage.onwater.frames import global_to_bow_bearing, local_to_polar
 from usv_salvage.salvage import in_starboard_workspace
 
 
+def free_udp_port() -> int:
+    """A UDP port nothing listens on now (bound and released)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
 class PerceptionSender(threading.Thread):
     """Sends the target as the boat's camera would see it: bearing clockwise from the bow and
     range from the true own pose (`pose()` -> (x, y, psi) or None), or as lat/lon."""

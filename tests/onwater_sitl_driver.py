@@ -18,7 +18,6 @@ import bisect
 import json
 import math
 import os
-import socket
 import subprocess
 import sys
 import threading
@@ -29,7 +28,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
 
-from onwater_harness import PerceptionSender, capture_figures  # noqa: E402
+from onwater_harness import PerceptionSender, capture_figures, free_udp_port  # noqa: E402
 from usv_salvage.onwater import Datum, load_companion_boat  # noqa: E402
 from usv_salvage.onwater.autopilot import skid_steer_servo_outputs  # noqa: E402
 from usv_salvage.onwater.frames import compass_to_psi  # noqa: E402
@@ -156,14 +155,6 @@ def mixer_check(rc, servo, cfg, sent_rc):
         errors.append(max(abs(pl - s1), abs(pr - s3)))
         from_companion += 1
     return errors, from_companion
-
-
-def free_udp_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def main() -> None:

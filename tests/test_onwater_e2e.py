@@ -17,7 +17,7 @@ import time
 import pytest
 
 from onwater_emulator import HOLD, MANUAL, EmulatorProcess, LockstepWorld
-from onwater_harness import capture_figures
+from onwater_harness import capture_figures, free_udp_port
 from usv_salvage.onwater import Companion, CompanionSettings, load_companion_boat, replay_log
 from usv_salvage.onwater.clock import SteppedClock
 from usv_salvage.sim import Environment, TargetMotion
@@ -285,7 +285,7 @@ def test_cli_sigterm_releases_and_exits_cleanly(tmp_path):
     import signal
 
     scale = 2.0
-    feed_port = _free_udp_port()
+    feed_port = free_udp_port()
     emu = EmulatorProcess(feed_port, TARGET, 0.1 / scale, vessel=BOAT.vessel, initial=VesselState(),
                           environment=CURRENT, time_scale=scale)
     log = tmp_path / "cli.mcap"
@@ -314,13 +314,3 @@ def test_cli_sigterm_releases_and_exits_cleanly(tmp_path):
     assert result["rc_received"] > 0
     report, _ = replay_log(log)
     assert report.identical and report.cycles == summary["cycles"]
-
-
-def _free_udp_port() -> int:
-    import socket
-
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port

@@ -157,9 +157,14 @@ class MavlinkLink:
             -1,
         )
 
-    def guided(self, time_boot_ms: int, yaw_cw_rad: float, speed_mps: float) -> None:
+    def _velocity_target(
+        self, time_boot_ms: int, type_mask: int, vx_mps: float, yaw_rad: float, yaw_rate_radps: float
+    ) -> None:
+        """SET_POSITION_TARGET_LOCAL_NED with a forward velocity and a yaw or a yaw rate (the
+        type mask says which; position and acceleration are ignored)."""
         if self.target_system is None:
             return
+        ignored_xyz = (0.0, 0.0, 0.0)
         self._send(
             "set_position_target_local_ned",
             self.mav.set_position_target_local_ned_send,
@@ -167,43 +172,23 @@ class MavlinkLink:
             self.target_system,
             self.target_component,
             MAV.MAV_FRAME_LOCAL_NED,
-            TYPE_MASK_VELOCITY_YAW,
-            0,
-            0,
-            0,
-            speed_mps,
-            0,
-            0,
-            0,
-            0,
-            0,
-            yaw_cw_rad,
-            0,
+            type_mask,
+            *ignored_xyz,  # position
+            vx_mps,
+            0.0,
+            0.0,
+            *ignored_xyz,  # acceleration
+            yaw_rad,
+            yaw_rate_radps,
         )
 
+    def guided(self, time_boot_ms: int, yaw_cw_rad: float, speed_mps: float) -> None:
+        """Heading (compass) and signed speed: Rover's speed is |(vx, vy)|, reverse if vx < 0."""
+        self._velocity_target(time_boot_ms, TYPE_MASK_VELOCITY_YAW, speed_mps, yaw_cw_rad, 0.0)
+
     def guided_stop(self, time_boot_ms: int) -> None:
-        if self.target_system is None:
-            return
-        self._send(
-            "set_position_target_local_ned",
-            self.mav.set_position_target_local_ned_send,
-            time_boot_ms,
-            self.target_system,
-            self.target_component,
-            MAV.MAV_FRAME_LOCAL_NED,
-            TYPE_MASK_VELOCITY_YAW_RATE,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-        )
+        """Zero speed and zero turn rate."""
+        self._velocity_target(time_boot_ms, TYPE_MASK_VELOCITY_YAW_RATE, 0.0, 0.0, 0.0)
 
     def rc_override(self, channels: dict[int, int]) -> None:
         """Override RC channels 1-8 (0 releases a channel; the others are left alone)."""
