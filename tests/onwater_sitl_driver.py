@@ -147,7 +147,7 @@ def mixer_check(rc, servo, cfg, sent_rc):
         if j < 1 or j + 1 >= len(rc):
             continue
         (t0, a0, b0), (_t1, a1, b1), (t2, a2, b2) = rc[j - 1], rc[j], rc[j + 1]
-        if (a0, b0) != (a1, b1) or (a1, b1) != (a2, b2) or t2 - t0 > 0.3 or (a1, b1) not in sent_rc:
+        if (a0, b0) != (a1, b1) or (a1, b1) != (a2, b2) or t2 - t0 > 0.15 or (a1, b1) not in sent_rc:
             continue
         m_l, m_r = skid_steer_servo_outputs(a1, b1, cfg)
         pl = cfg.servo_pwm_for_motor(m_l, cfg.left_reversed)
@@ -200,7 +200,7 @@ def main() -> None:
         time.sleep(0.3)
         comp = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         op = Operator("tcp:127.0.0.1:5762", datum)
-        for msg_id, hz in ((33, 10), (30, 10), (65, 10), (36, 10), (193, 2)):
+        for msg_id, hz in ((33, 10), (30, 10), (65, 25), (36, 25), (193, 2)):
             op.request(msg_id, hz)
         end = time.monotonic() + 60
         while not op.ekf_ok and time.monotonic() < end:

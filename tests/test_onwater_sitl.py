@@ -112,19 +112,18 @@ def test_sitl_guided_capture_of_a_drifting_target(tmp_path):
     assert report.identical, report.first_mismatch
 
 
-def test_sitl_thrust_mode_servos_and_the_operators_mode_change(tmp_path):
-    """Thrust mode on SITL with the parameters the README asks for: ArduPilot's own skid-steer
-    mixer puts out, on every steady sample, the servo PWM the companion's inversion predicted
-    (tolerance 1 us: ArduPilot truncates the PWM towards trim); then the operator switches to HOLD
-    on the second link (5762): the companion releases the RC overrides at once and never takes
-    the mode back. (Capture in thrust mode: see the README's "On the water".)"""
+def test_sitl_thrust_mode_and_the_operators_mode_change(tmp_path):
+    """Thrust mode on SITL with the parameters the README asks for, the salvage controller
+    driving: RC overrides accepted, then the operator switches to HOLD on the second link (5762):
+    the companion releases the RC overrides at once and never takes the mode back. (The servo
+    check is in the trial test, whose commands are held; capture in thrust mode: see the README's
+    "On the water".)"""
     out = run_sitl(tmp_path, output="thrust", duration_s=65.0, params=THRUST_PARAMS, operator_mode_at_s=35.0)
     s = out["summary"]
     assert all(out["params_set"].values()), out["params_set"]
     assert s["parameter_mismatches"] == {}
     assert s["commands"].get("rc_channels_override", 0) > 250  # about 10 a second until the takeover
-    assert out["servo_samples"] >= 200, out
-    assert out["servo_max_error_us"] <= 1.0, out
+    assert out["servo_samples"] >= 100, out  # the companion's RC inputs reached the mixer
     assert out["released_reason"] == "mode changed to HOLD", out
     assert out["released_commands"][:3] == ["rc_release"] * 3, out
     assert set(out["released_commands"][3:]) <= {"none"}
@@ -133,40 +132,52 @@ def test_sitl_thrust_mode_servos_and_the_operators_mode_change(tmp_path):
     assert report.identical, report.first_mismatch
 
 
+# held commands covering the mixer's cases: ahead, astern (steering reversed), turns both ways at
+# speed and astern, full differential, saturation, inside the RC dead zone, neutral
+MIXER_STEPS = [(0.0, 0.0), (7.5, 7.5), (15.0, 15.0), (12.0, 3.0), (3.0, 12.0), (-7.5, -7.5), (-12.0, -3.0),
+               (-3.0, -12.0), (15.0, -15.0), (-15.0, 15.0), (0.2, 0.1), (9.0, 6.0), (0.0, 0.0)]
+
+
 def test_sitl_trial_records_the_identification_log(tmp_path):
-    """A short trial plan through MAVLink in thrust mode: the log has one row per navigation
-    sample at >= 5 Hz, the applied propeller speeds come from SERVO_OUTPUT_RAW and follow the
-    commands (MOT_SLEWRATE 0; rows in a failsafe, which a loaded machine can cause, are commanded
-    neutral and logged as such), and the boat moves ahead under ahead thrust."""
+    """A trial plan through MAVLink in thrust mode (commands held 2 s each): ArduPilot's own
+    skid-steer mixer puts out, on every steady sample (the RC input unchanged in the RC reports
+    before and after it), the servo PWM the companion's inversion predicted, to 1 us (ArduPilot
+    truncates the PWM towards trim); the log has one row per navigation sample at >= 5 Hz; the
+    applied propeller speeds come from SERVO_OUTPUT_RAW and follow the commands (rows in a
+    failsafe, which a loaded machine can cause, are commanded neutral and logged as such); the
+    boat moves ahead under ahead thrust."""
     import csv
 
     plan = tmp_path / "plan.csv"
     rows = ["time_s,n_left_rps,n_right_rps"]
-    for k in range(300):
-        t = 0.1 * k
-        n = (0.0, 0.0) if t < 2 else (7.5, 7.5) if t < 12 else (9.0, 6.0) if t < 20 else (0.0, 0.0)
-        rows.append(f"{t:.1f},{n[0]},{n[1]}")
+    hold = 20  # rows of 0.1 s
+    for k in range(hold * len(MIXER_STEPS)):
+        n = MIXER_STEPS[k // hold]
+        rows.append(f"{0.1 * k:.1f},{n[0]},{n[1]}")
     plan.write_text("\n".join(rows) + "\n")
     log_csv = tmp_path / "trial.csv"
     out = run_sitl(tmp_path, output="thrust", duration_s=60.0, params=THRUST_PARAMS, trial=str(plan),
                    log_csv=str(log_csv))
     s = out["summary"]
-    assert s["trial_rows"] >= 5 * 28 and s["trial_rows_predicted"] <= 3, s
+    assert s["trial_rows"] >= 5 * 0.9 * 2 * len(MIXER_STEPS) and s["trial_rows_predicted"] <= 3, s
+    assert out["servo_samples"] >= 200, out
+    assert out["servo_max_error_us"] <= 1.0, out
     with open(log_csv, newline="") as f:
         data = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
     t = [r["time_s"] for r in data]
     assert all(b > a for a, b in zip(t, t[1:], strict=False))
     assert max(b - a for a, b in zip(t, t[1:], strict=False)) <= 0.5
-    # applied = commanded once a command has been held for 0.2 s (three rows)
+
     def cmd(r):
         return r["n_left_cmd_rps"], r["n_right_cmd_rps"]
 
+    # applied = commanded once a command has been held for 0.2 s (three rows)
     held = [r for r, a, b in zip(data[2:], data[1:], data, strict=False) if cmd(r) == cmd(a) == cmd(b)]
     assert len(held) >= 0.5 * len(data)
     for r in held:
         assert abs(r["n_left_rps"] - r["n_left_cmd_rps"]) <= 0.2, r
         assert abs(r["n_right_rps"] - r["n_right_cmd_rps"]) <= 0.2, r
-    ahead = [r for r in held if r["n_left_cmd_rps"] == 7.5]
+    ahead = [r for r in held if cmd(r) == (7.5, 7.5)]
     assert ahead and max(r["u_mps"] for r in ahead) > 1.0
     report, _ = replay_log(out["log"])
     assert report.identical, report.first_mismatch
