@@ -66,6 +66,9 @@ def test_failsafes_stop_and_recover(output, mode):
         assert stop.kind == "guided_stop" and stop.speed_mps == 0.0
     else:
         assert (stop.kind, stop.steering_pwm_us, stop.throttle_pwm_us) == ("rc", 1500, 1500)
+    # the thresholds: heartbeat 1.5 s, navigation 0.5 s (just under: still controlling)
+    out = c.step(inp(t + 0.05, mode, hb=1.45, nav_age=0.45))
+    assert out.command != stop and out.control is not None and out.reason == "", out.reason
     out = c.step(inp(t + 0.1, mode, hb=1.6))
     assert out.command == stop and "heartbeat" in out.reason and out.state == "active"
     assert any(e.startswith("failsafe") for e in out.events)
@@ -81,12 +84,16 @@ def test_target_lost_past_the_controller_timeout_stops():
     c = core("guided")
     t = engage(c, GUIDED)
     timeout = BOAT.salvage.lost_timeout_s
-    out = None
-    for k in range(1, int((timeout + 1.0) / 0.1)):
+    c.step(inp(t + 0.1, GUIDED))  # one observation, then none
+    out, first_stop = None, None
+    for k in range(2, int((timeout + 1.0) / 0.1)):
         out = c.step(inp(t + 0.1 * k, GUIDED, target=None))
+        if first_stop is None and out.command == c.stop_command():
+            first_stop = 0.1 * (k - 1)
     assert out.control.phase == "target_lost"
     assert out.command == c.stop_command() and "target lost" in out.reason
-    out = c.step(inp(t + timeout, GUIDED, target=None))
+    # stops once the last observation is older than the controller's timeout, not before
+    assert first_stop is not None and timeout - 0.1 <= first_stop <= timeout + 0.2, (first_stop, timeout)
 
 
 @pytest.mark.parametrize("output,mode", [("guided", GUIDED), ("thrust", MANUAL)])

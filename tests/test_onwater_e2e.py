@@ -277,6 +277,42 @@ def load_boat_text(name: str) -> str:
     return (boats_dir() / f"{name}.toml").read_text()
 
 
+@pytest.mark.parametrize("sig,output", [("SIGINT", "guided"), ("SIGINT", "thrust"), ("SIGTERM", "guided")])
+def test_a_signal_stops_the_loop_and_releases(sig, output, tmp_path):
+    """SIGINT/SIGTERM delivered to the process while engaged (lockstep, in this process): the loop
+    ends at the next period, the companion sends a stop (guided: zero speed and turn rate) or
+    releases the RC overrides (thrust), the autopilot gets it, the handlers are restored, the log
+    replays. (SIGTERM to the CLI as its own process: the next test.)"""
+    import os
+    import signal
+
+    signum = getattr(signal, sig)
+    before = signal.getsignal(signum)
+    m = Mission(output, tmp_path)
+    sent = []
+
+    def on_cycle(i, o):
+        m.cycles.append((i, o))
+        if o.state == "active" and i.t_s >= 20.0 and not sent:
+            sent.append(i.t_s)
+            os.kill(os.getpid(), signum)
+
+    m.comp.on_cycle = on_cycle
+    summary = m.run(60.0)
+    assert sent and m.cycles[-1][0].t_s <= sent[0] + 2 * PERIOD_S  # stopped at once, not at 60 s
+    assert m.comp.stop_reason == sig
+    kind = "guided_stop" if output == "guided" else "rc_release"
+    assert any(e == f"exit ({sig}): sent {kind}" for _t, e in summary.events), summary.events
+    assert signal.getsignal(signum) is before
+    m.world.advance(m.world.clock.now() + 0.5)  # let the emulator read what was sent at exit
+    if output == "guided":
+        assert m.emu._guided[1:] == ("rate", 0.0, 0.0)  # zero speed and zero turn rate
+    else:
+        assert not m.emu._rc  # overrides released: the transmitter has the channels
+    report, _ = replay_log(m.log)
+    assert report.identical, report.first_mismatch
+
+
 def test_cli_sigterm_releases_and_exits_cleanly(tmp_path):
     """The CLI as a separate process against the emulator paced by the wall clock; SIGTERM while
     engaged -> the overrides are released, exit 0, the log replays exactly. (Only the order of
