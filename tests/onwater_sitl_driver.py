@@ -264,6 +264,10 @@ def main() -> None:
             errors, from_companion = mixer_check(op.rc, op.servo, ap, sent_rc)
             out["servo_samples"] = len(errors)
             out["servo_max_error_us"] = max(errors) if errors else None
+            if errors:
+                e = sorted(errors)
+                out["servo_error_us_p50_p99"] = [e[len(e) // 2], e[min(len(e) - 1, int(0.99 * len(e)))]]
+                out["servo_error_over_1us"] = sum(x > 1.0 for x in e)
     finally:
         if comp is not None and comp.poll() is None:
             comp.kill()

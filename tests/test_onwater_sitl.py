@@ -114,16 +114,19 @@ def test_sitl_guided_capture_of_a_drifting_target(tmp_path):
 
 def test_sitl_thrust_mode_and_the_operators_mode_change(tmp_path):
     """Thrust mode on SITL with the parameters the README asks for, the salvage controller
-    driving: RC overrides accepted, then the operator switches to HOLD on the second link (5762):
-    the companion releases the RC overrides at once and never takes the mode back. (The servo
-    check is in the trial test, whose commands are held; capture in thrust mode: see the README's
-    "On the water".)"""
+    driving: RC overrides accepted and turned by ArduPilot's mixer into the predicted servo PWM
+    (median error <= 1 us on the samples whose RC input is unchanged around them), then the
+    operator switches to HOLD on the second link (5762): the companion releases the RC overrides
+    at once and never takes the mode back. (The every-sample servo check is in the trial test,
+    whose commands are held; capture in thrust mode: see the README's "On the water".)"""
     out = run_sitl(tmp_path, output="thrust", duration_s=65.0, params=THRUST_PARAMS, operator_mode_at_s=35.0)
     s = out["summary"]
     assert all(out["params_set"].values()), out["params_set"]
     assert s["parameter_mismatches"] == {}
     assert s["commands"].get("rc_channels_override", 0) > 250  # about 10 a second until the takeover
     assert out["servo_samples"] >= 100, out  # the companion's RC inputs reached the mixer
+    # and the mixer put out what the inversion predicted (median; a sample can straddle a change)
+    assert out["servo_error_us_p50_p99"][0] <= 1.0, out
     assert out["released_reason"] == "mode changed to HOLD", out
     assert out["released_commands"][:3] == ["rc_release"] * 3, out
     assert set(out["released_commands"][3:]) <= {"none"}
