@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "usv_salvage.cli_commands.bench",
     "usv_salvage.cli_commands.montecarlo",
     "usv_salvage.cli_commands.identify",
+    "usv_salvage.cli_commands.onwater",
 )
 
 
