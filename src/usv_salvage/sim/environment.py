@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from usv_salvage._jit import njit
@@ -58,12 +59,23 @@ def target_position(t_s, x0, y0, vx, vy, ax, ay, omega, phase):
     return x0 + vx * t_s + dx, y0 + vy * t_s + dy
 
 
+@njit(nogil=False)   # object mode holds the GIL anyway
+def sensor_range_m(dx_m, dy_m):
+    """The target's true range as CPython's `math.hypot` computes it (through `numba.objmode`,
+    about 2 us a call), not libm's `hypot`, which differs by an ulp in ~0.6 % of cases: the
+    published experiments were recorded with CPython's, so `reproduce` stays bit-identical, and
+    the Python and the compiled mission loops, which both call this, still agree exactly."""
+    with numba.objmode(h="float64"):
+        h = math.hypot(dx_m, dy_m)
+    return h
+
+
 @njit
 def observe_kernel(rng, xt, yt, x, y, psi, bearing_std, range_std, p_dropout, p_outlier,
                    max_range, fov, fov_centre, perfect):
     """(seen, global bearing, range) of the target as the sensor reports it (SensorModel)."""
     bearing = math.atan2(yt - y, xt - x)
-    rng_m = math.sqrt((xt - x) ** 2 + (yt - y) ** 2)
+    rng_m = sensor_range_m(xt - x, yt - y)
     if rng_m > max_range:
         return False, 0.0, 0.0
     if fov < 2.0 * math.pi:
