@@ -17,6 +17,7 @@ with the exact integral (g e (cos phi - cos(omega t + phi)) / omega).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numba
@@ -59,7 +60,13 @@ def target_position(t_s, x0, y0, vx, vy, ax, ay, omega, phase):
     return x0 + vx * t_s + dx, y0 + vy * t_s + dy
 
 
-@njit(nogil=False)   # object mode holds the GIL anyway
+# The object-mode block holds the GIL (a 2 us call per period); Numba warns about it for a
+# nogil caller, which is expected here.
+warnings.filterwarnings("ignore", message="Code running in object mode won't allow parallel",
+                        category=numba.NumbaWarning)
+
+
+@njit
 def sensor_range_m(dx_m, dy_m):
     """The target's true range as CPython's `math.hypot` computes it (through `numba.objmode`,
     about 2 us a call), not libm's `hypot`, which differs by an ulp in ~0.6 % of cases: the
