@@ -62,7 +62,7 @@ def target_position(t_s, x0, y0, vx, vy, ax, ay, omega, phase):
 
 # The object-mode block holds the GIL (a 2 us call per period); Numba warns about it for a
 # nogil caller, which is expected here.
-warnings.filterwarnings("ignore", message="Code running in object mode won't allow parallel",
+warnings.filterwarnings("ignore", message=".*Code running in object mode won.t allow parallel",
                         category=numba.NumbaWarning)
 
 
