@@ -126,6 +126,10 @@ def run_bench(include_reproduce: bool = True, progress=None) -> dict[str, Any]:
     plos = control_cycle_latency("path-dubins", "plos")
     out.update(plos_cycle_median_us=plos["median_us"], plos_cycle_p99_us=plos["p99_us"],
                plos_cycle_max_us=plos["max_us"], plos_warmup_s=plos["warmup_s"])
+    say("plos-adaptive control cycle (path-dubins)")
+    ada = control_cycle_latency("path-dubins", "plos-adaptive")
+    out.update(plos_adaptive_cycle_median_us=ada["median_us"], plos_adaptive_cycle_p99_us=ada["p99_us"],
+               plos_adaptive_cycle_max_us=ada["max_us"], plos_adaptive_warmup_s=ada["warmup_s"])
     say("LOS control cycle (path-dubins)")
     los = control_cycle_latency("path-dubins", "los")
     out.update(los_cycle_median_us=los["median_us"], los_cycle_p99_us=los["p99_us"],
@@ -158,6 +162,8 @@ def format_table(res: dict[str, Any]) -> str:
     rows = [
         ("PLOS control cycle, median", f("plos_cycle_median_us") + " us", "8,500 us"),
         ("PLOS control cycle, p99", f("plos_cycle_p99_us") + " us", ""),
+        ("plos-adaptive control cycle, median", f("plos_adaptive_cycle_median_us") + " us", ""),
+        ("plos-adaptive control cycle, p99", f("plos_adaptive_cycle_p99_us") + " us", ""),
         ("LOS control cycle, median", f("los_cycle_median_us") + " us", ""),
         ("LOS control cycle, p99", f("los_cycle_p99_us") + " us", ""),
         ("STT (mission) control cycle, median", f("stt_cycle_median_us") + " us", ""),

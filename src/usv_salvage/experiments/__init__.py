@@ -38,6 +38,15 @@ class Experiment:
     cost: float = 1.0  # rough relative run time, to balance `reproduce` over processes
 
 
+def paper_scenario(name: str) -> Any:
+    """A built-in scenario with the pinned guidance parameters of the paper's runs
+    (guidance.defaults.paper_defaults_path): what `reproduce` runs, whatever the user defaults."""
+    from usv_salvage.guidance.defaults import paper_defaults_path
+    from usv_salvage.scenarios import load_scenario
+
+    return load_scenario(name).with_value("guidance", "defaults_file", str(paper_defaults_path()))
+
+
 # Modules contributing experiments, in report order. Each defines EXPERIMENTS: list[Experiment].
 EXPERIMENT_MODULES = (
     "usv_salvage.experiments.controller",

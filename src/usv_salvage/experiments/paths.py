@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from usv_salvage.errors import ScenarioError
-from usv_salvage.experiments import Claim, Experiment, ExperimentOutcome
-from usv_salvage.guidance import LAW_LABELS, LAW_NAMES, check_law_name
-from usv_salvage.scenarios import Scenario, ScenarioRun, load_scenario, run_scenario
+from usv_salvage.experiments import Claim, Experiment, ExperimentOutcome, paper_scenario
+from usv_salvage.guidance import LAW_LABELS, LAW_NAMES, PAPER_LAW_NAMES, check_law_name
+from usv_salvage.scenarios import Scenario, ScenarioRun, run_scenario
 from usv_salvage.scenarios.base import KIND_HANDLERS
 
 # Tables 3 and 4 of the paper: mean, standard deviation, RMSE of the cross-track error (m).
@@ -95,7 +95,7 @@ def _run_one(name: str, out_dir: Path, outcome: ExperimentOutcome) -> dict[str, 
     from usv_salvage.plots.paths import plot_path_comparison
 
     info = PAPER_TABLES[name]
-    runs = compare_laws(load_scenario(name))
+    runs = compare_laws(paper_scenario(name), PAPER_LAW_NAMES)
     fig = plot_path_comparison({k: r.result for k, r in runs.items()}, paper_figure=info["figure"])
     outcome.figures.append(save(fig, out_dir / f"{name}.png"))
     outcome.summaries[name] = {law: r.summary for law, r in runs.items()}

@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from usv_salvage.experiments import Claim, Experiment, ExperimentOutcome
-from usv_salvage.scenarios import load_scenario, run_scenario
+from usv_salvage.experiments import Claim, Experiment, ExperimentOutcome, paper_scenario
+from usv_salvage.scenarios import run_scenario
 
 SCENARIOS = ("target-stationary", "target-moving", "mission", "experiment")
 FIGURES = {"target-stationary": "Fig. 16", "target-moving": "Fig. 17", "mission": "Figs. 3/11",
@@ -75,7 +75,7 @@ def _fmt(value: Any, digits: int = 2) -> str:
 
 
 def _noisy(name: str):
-    sc = load_scenario(name)
+    sc = paper_scenario(name)
     for key, value in NOISE.items():
         sc = sc.with_value("sensor", key, value)
     return sc
@@ -86,7 +86,7 @@ def run_target_experiments(out_dir: Path) -> ExperimentOutcome:
                                 "section 5, Fig. 20)")
     runs = {}
     for name in SCENARIOS:
-        run = run_scenario(load_scenario(name))
+        run = run_scenario(paper_scenario(name))
         runs[name] = run
         s = run.summary
         outcome.summaries[name] = s

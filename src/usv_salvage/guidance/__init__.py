@@ -1,8 +1,10 @@
-"""Path-following guidance: LOS, ILOS, AECLOS (reconstruction), ALOS and the paper's PLOS.
+"""Path-following guidance: LOS, ILOS, AECLOS (reconstruction), ALOS, the paper's PLOS and
+plos-adaptive (ours: PLOS's prediction on every stretch, designed from the boat's own model).
 
 `make_guidance(name, vessel, gains, **overrides)` builds a law with the fairly tuned defaults of
 `data/guidance_defaults.toml`; `PathFollowingSystem` runs a law with the heading/speed
-controller as a closed-loop system for `sim.simulate`.
+controller as a closed-loop system for `sim.simulate`; `linearise_closed_loop` gives the
+eigenvalues of the loop about straight motion.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from usv_salvage.guidance.defaults import law_defaults
 from usv_salvage.guidance.follower import PathFollowingSystem
 from usv_salvage.guidance.laws import (
     LAW_CLASSES,
+    MODEL_LAWS,
     PARAM_CLASSES,
     AeclosLaw,
     AeclosParams,
@@ -25,14 +28,19 @@ from usv_salvage.guidance.laws import (
     KernelGuidanceLaw,
     LosLaw,
     LosParams,
+    PlosAdaptiveLaw,
+    PlosAdaptiveParams,
     PlosLaw,
     PlosParams,
 )
+from usv_salvage.guidance.linearise import ClosedLoopLinearisation, linearise_closed_loop
 from usv_salvage.params import TABLE1_GAINS, ControllerGains, VesselParams
 
-LAW_NAMES = ("los", "ilos", "aeclos", "alos", "plos")
+# The paper's comparison (Tables 3-4, `reproduce`) and every law the package offers.
+PAPER_LAW_NAMES = ("los", "ilos", "aeclos", "alos", "plos")
+LAW_NAMES = (*PAPER_LAW_NAMES, "plos-adaptive")
 LAW_LABELS = {"los": "LOS", "ilos": "ILOS", "aeclos": "AECLOS (reconstruction)", "alos": "ALOS",
-              "plos": "PLOS"}
+              "plos": "PLOS", "plos-adaptive": "PLOS-adaptive (ours)"}
 
 
 def check_law_name(name: Any, where: str = "guidance") -> str:
@@ -60,8 +68,15 @@ def make_guidance(name: str, vessel: VesselParams, gains: ControllerGains = TABL
                   defaults: dict[str, Any] | None = None, **overrides: Any) -> KernelGuidanceLaw:
     """A guidance law by name with the fairly tuned defaults; keyword overrides replace them."""
     params = law_parameters(name, defaults, **overrides)
-    if name == "plos":
-        return PlosLaw(params, vessel, gains)  # type: ignore[arg-type]
+    return build_law(name, params, vessel, gains)
+
+
+def build_law(name: str, params: Any, vessel: VesselParams, gains: ControllerGains = TABLE1_GAINS
+              ) -> KernelGuidanceLaw:
+    """The law object from its parameter object (the model-predictive laws also take the vessel
+    and the controller gains)."""
+    if name in MODEL_LAWS:
+        return LAW_CLASSES[name](params, vessel, gains)  # type: ignore[call-arg]
     return LAW_CLASSES[name](params)  # type: ignore[call-arg]
 
 
@@ -69,11 +84,14 @@ __all__ = [
     "LAW_CLASSES",
     "LAW_LABELS",
     "LAW_NAMES",
+    "MODEL_LAWS",
+    "PAPER_LAW_NAMES",
     "PARAM_CLASSES",
     "AeclosLaw",
     "AeclosParams",
     "AlosLaw",
     "AlosParams",
+    "ClosedLoopLinearisation",
     "GuidanceLaw",
     "GuidanceOutput",
     "IlosLaw",
@@ -82,9 +100,13 @@ __all__ = [
     "LosLaw",
     "LosParams",
     "PathFollowingSystem",
+    "PlosAdaptiveLaw",
+    "PlosAdaptiveParams",
     "PlosLaw",
     "PlosParams",
+    "build_law",
     "check_law_name",
     "law_parameters",
+    "linearise_closed_loop",
     "make_guidance",
 ]

@@ -24,6 +24,7 @@ from usv_salvage.guidance import kernels as K
 from usv_salvage.guidance.laws import KernelGuidanceLaw, readonly_table
 from usv_salvage.model import actuate_propeller, advance_components
 from usv_salvage.params import ControllerGains, VesselParams
+from usv_salvage.paths.kernels import path_length
 from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
 from usv_salvage.types import VesselState
 
@@ -41,15 +42,18 @@ _f8 = types.float64
 _i8 = types.int64
 _LOOP_SIG = types.Tuple((_i8, _i8))(
     K.GUIDANCE_KERNEL_TYPE, _vec, _vec, _table, _vec, _vec, _vec, _vec, _f8, _f8, _i8, _i8,
-    _f8, _f8, _f8, _f8, _mat,
+    _f8, _f8, _f8, _f8, _mat, types.boolean,
 )
 
 
 @numba.njit(_LOOP_SIG, cache=True, nogil=True)
 def follow_path_loop(kernel, gstate, gparams, table, ctx, g, p, x0, u_d, dt, n_steps, n_sub,
-                     cur_x, cur_y, pred_cur_x, pred_cur_y, log):
+                     cur_x, cur_y, pred_cur_x, pred_cur_y, log, stop_at_end):
     """Run n_steps periods from state x0 (6), propellers at rest, controller reset.
-    Writes `log` rows (n_steps, N_LOG); returns (status, periods completed)."""
+    Writes `log` rows (n_steps, N_LOG); returns (status, periods completed). With `stop_at_end`
+    the run stops after the first period whose closest point is the path end (the statistics
+    window of guidance.metrics ends there); the rows after it are NaN."""
+    total = path_length(table)
     x = x0[0]
     y = x0[1]
     psi = x0[2]
@@ -84,6 +88,11 @@ def follow_path_loop(kernel, gstate, gparams, table, ctx, g, p, x0, u_d, dt, n_s
         log[k, L_CURVED] = 1.0 if curved else 0.0
         log[k, L_N_LEFT] = n_l
         log[k, L_N_RIGHT] = n_r
+        if stop_at_end and s >= total - 1e-9 * max(1.0, total):
+            for kk in range(k + 1, n_steps):
+                for c in range(N_LOG):
+                    log[kk, c] = np.nan
+            return STATUS_OK, k + 1
         x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, cur_x, cur_y, dt, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi) and math.isfinite(u)
                 and math.isfinite(v) and math.isfinite(r) and math.isfinite(psi_d)):
@@ -120,9 +129,11 @@ def run_closed_loop(law: KernelGuidanceLaw, path, vessel: VesselParams, gains: C
                     initial: VesselState, duration_s: float, speed_mps: float, dt_s: float = 0.1,
                     plant_substep_s: float = DEFAULT_PLANT_SUBSTEP_S,
                     current_xy_mps: tuple[float, float] = (0.0, 0.0),
-                    current_estimate_mps: tuple[float, float] = (0.0, 0.0)) -> ClosedLoopRun:
+                    current_estimate_mps: tuple[float, float] = (0.0, 0.0),
+                    stop_at_end: bool = False) -> ClosedLoopRun:
     """Compiled equivalent of simulate(PathFollowingSystem(path, law, controller, speed), ...).
-    The law is reset first; afterwards it holds the final state."""
+    The law is reset first; afterwards it holds the final state. `stop_at_end`: see
+    follow_path_loop (the statistics are the same, the time after the end is not simulated)."""
     law.reset()
     n_steps = int(round(duration_s / dt_s))
     n_sub = max(1, int(math.ceil(dt_s / plant_substep_s - 1e-9)))
@@ -132,6 +143,6 @@ def run_closed_loop(law: KernelGuidanceLaw, path, vessel: VesselParams, gains: C
         kernel, gstate, gparams, readonly_table(path.table), ctx, gains.as_array(), vessel.as_array(),
         initial.as_array(), float(speed_mps), float(dt_s), n_steps, n_sub,
         float(current_xy_mps[0]), float(current_xy_mps[1]),
-        float(current_estimate_mps[0]), float(current_estimate_mps[1]), log,
+        float(current_estimate_mps[0]), float(current_estimate_mps[1]), log, bool(stop_at_end),
     )
     return ClosedLoopRun(np.arange(n_steps) * dt_s, log, int(status), path.length_m)

@@ -1,29 +1,36 @@
 """Fair baselines: every law's free parameters by ONE procedure with the SAME budget.
 
-    python -m usv_salvage.guidance.fairness --evaluations N --out FILE [--seed S] [--lookahead paper|free]
+    python -m usv_salvage.guidance.fairness --evaluations N --out FILE [--seed S] [--lookahead free|paper]
 
 Procedure (what ships in data/guidance_defaults.toml):
-1. Training paths, NOT the two reported ones, drawn with a fixed seed (`training_set`): cubic
-   polynomials y(x) through four random waypoints (x steps 300-500 m, y in [0, 300] m, tightest
-   radius >= 150 m) with the USV starting at rest up to 80 m beside the path start, heading within
-   45 deg of the path; and straight-plus-arc paths (straight 150-400 m, radius 300-800 m, turn
-   60-110 deg left or right) with the USV starting at rest up to 20 m beside the start. Vessel
-   paper-sim, Table 1 gains, 5 m/s, 0.1 s control period, plant sub-step 0.02 s.
-2. Objective: mean over the training paths of the cross-track RMSE (guidance.metrics: t = 0 until
-   the path end is reached); a run that diverges scores 1000 m.
+1. Training paths, NOT the two reported ones nor the held-out ones (guidance.heldout), drawn with
+   a fixed seed (`training_set`): cubic polynomials y(x) through four random waypoints (x steps
+   300-500 m, y in [0, 300] m, tightest radius >= 150 m) with the USV starting at rest up to 80 m
+   beside the path start, heading within 45 deg of the path; and straight-plus-arc paths
+   (straight 150-400 m, radius 300-800 m, turn 60-110 deg left or right) with the USV starting at
+   rest up to 20 m beside the start. Each path is run at every speed of `--speeds` (2 and 5 m/s),
+   in still water and in a current drawn for it (0.2-0.5 m/s, any direction; no law is told it).
+   Vessel paper-sim, Table 1 gains, 0.1 s control period, plant sub-step 0.02 s.
+2. Objective: mean over the training runs of the cross-track RMSE (guidance.metrics: t = 0 until
+   the path end is reached); a run that diverges or never reaches the end scores 1000 m.
 3. Search: Bayesian optimisation (bayes_opt; Gaussian process, expected improvement, seeded) with
    the same number of evaluations for every law that has free parameters, over the box
-   `SEARCH_SPACES` (gains on a log scale), chosen before any result was seen. The first third
-   (at most 8) are seeded uniform random points. A point suggested twice counts against the budget
-   but is not re-simulated (the runs are deterministic). LOS has no free parameter when the
-   lookahead is the paper's (one evaluation, reported). The PLOS horizon is capped at 150 steps
-   (15 s) by the control-cycle budget (median <= 200 us), not by its objective.
-4. `--lookahead paper` (default, shipped): Delta = 13 m (Table 1) for LOS, ILOS, ALOS and PLOS;
-   AECLOS's lookahead bounds are its own free parameters. `--lookahead free`: Delta is a free
-   parameter of every law too (a sensitivity study; see the report).
-Paper values that are not free (beta bounds 15 deg, t_step 0.1 s, the segmentation of eq. 10)
-are never tuned. The compiled closed loop (guidance.closed_loop) runs the training paths, on
-`--workers` threads (the kernels release the GIL).
+   `SEARCH_SPACES` (gains and lookaheads on a log scale). The boxes are wide on purpose: no
+   shipped value may sit on a bound unless the law's best lies at a limit it cannot pass (a gain
+   of 0, i.e. the law degenerating into plain LOS; see docs/decisions.md). The first third (at
+   most 8) are seeded uniform random points. A point suggested twice counts against the budget
+   but is not re-simulated (the runs are deterministic).
+4. `--lookahead free` (default, shipped): the lookahead Delta is a free parameter of every law
+   (the baselines at their best). `--lookahead paper`: Delta = 13 m (Table 1) for LOS, ILOS, ALOS
+   and PLOS, AECLOS's lookahead bounds free (LOS then has no free parameter: one evaluation).
+plos-adaptive has one free parameter, the length of its horizon in units of its core's recovery
+time (guidance.design), tuned by the same procedure and budget; its lookahead is not free (it is
+designed from the boat). Paper values that are not free (PLOS's beta bound 15 deg, t_step 0.1 s,
+the segmentation of eq. 10) are never tuned. The compiled closed loop (guidance.closed_loop) runs
+the training runs on `--workers` threads (the kernels release the GIL).
+
+`data/guidance_defaults_paper.toml` (what `reproduce` uses) is the first version of this
+procedure's result: 5 m/s only, still water, narrower boxes, `--lookahead paper`; it is pinned.
 """
 
 from __future__ import annotations
@@ -43,19 +50,19 @@ from typing import Any
 import numpy as np
 
 from usv_salvage.guidance.closed_loop import run_closed_loop
-from usv_salvage.guidance.laws import LAW_CLASSES, PAPER_LOOKAHEAD_M, PARAM_CLASSES, PlosLaw
+from usv_salvage.guidance.laws import LAW_CLASSES, MODEL_LAWS, PAPER_LOOKAHEAD_M, PARAM_CLASSES
 from usv_salvage.guidance.metrics import cte_statistics
 from usv_salvage.params import PAPER_SIM, TABLE1_GAINS, ControllerGains, VesselParams
 from usv_salvage.paths import CubicPath, StraightArcPath
 from usv_salvage.paths import Path as GeoPath
 from usv_salvage.types import VesselState
 
-LAWS = ("los", "ilos", "aeclos", "alos", "plos")
+LAWS = ("los", "ilos", "aeclos", "alos", "plos", "plos-adaptive")
 DIVERGED_PENALTY_M = 1000.0
 DEFAULT_SEED = 20250611
-DEFAULT_EVALUATIONS = 24
+DEFAULT_EVALUATIONS = 30
 DEFAULT_PATHS = 4
-SPEED_MPS = 5.0
+DEFAULT_SPEEDS_MPS = (2.0, 5.0)
 DT_S = 0.1
 
 
@@ -78,22 +85,25 @@ class Dim:
         return (math.log10(self.lo), math.log10(self.hi)) if self.log else (self.lo, self.hi)
 
 
-# Boxes fixed before tuning (a priori ranges, wide around the usual values of each law).
+# Search boxes: decades around the usual values of each law, widened until no result sat on a
+# bound it could pass (docs/decisions.md, Guidance). Gains and lookaheads on a log scale.
 SEARCH_SPACES: dict[str, tuple[Dim, ...]] = {
     "los": (),
-    "ilos": (Dim("sigma_mps", 0.01, 10.0, log=True),),
-    "alos": (Dim("adaptation_gain_1pms", 1e-5, 1e-1, log=True),),
+    "ilos": (Dim("sigma_mps", 1e-5, 10.0, log=True),),
+    "alos": (Dim("adaptation_gain_1pms", 1e-7, 1.0, log=True),),
     "aeclos": (
-        Dim("lookahead_min_m", 4.0, 13.0),
-        Dim("lookahead_span_m", 0.0, 50.0),      # lookahead_max_m = lookahead_min_m + span
-        Dim("constraint_m", 5.0, 100.0, log=True),
-        Dim("adaptation_gain_1pm", 1e-4, 1.0, log=True),
-        Dim("beta_max_rad", math.radians(5.0), math.radians(60.0)),
+        Dim("lookahead_min_m", 2.0, 60.0, log=True),
+        Dim("lookahead_span_m", 0.0, 400.0),     # lookahead_max_m = lookahead_min_m + span
+        Dim("constraint_m", 2.0, 1000.0, log=True),
+        Dim("adaptation_gain_1pm", 1e-7, 10.0, log=True),
+        Dim("beta_max_rad", math.radians(2.0), math.radians(85.0)),
     ),
-    "plos": (Dim("horizon_steps", 10, 150, integer=True),),
+    # The horizon's upper end is a 60 s prediction (the control-cycle cost grows with it).
+    "plos": (Dim("horizon_steps", 10, 600, integer=True, log=True),),
+    "plos-adaptive": (Dim("horizon_fraction", 0.03, 3.0, log=True),),
 }
-FREE_LOOKAHEAD = Dim("lookahead_m", 13.0, 150.0)
-FREE_AECLOS_MIN = Dim("lookahead_min_m", 4.0, 150.0)
+FREE_LOOKAHEAD = Dim("lookahead_m", 3.0, 1000.0, log=True)
+FREE_LAWS_WITHOUT_LOOKAHEAD = ("aeclos", "plos-adaptive")  # lookahead bounds own / designed
 
 
 @dataclass(frozen=True)
@@ -102,6 +112,8 @@ class TrainingCase:
     path: GeoPath
     initial: VesselState
     duration_s: float
+    speed_mps: float = 5.0
+    current_xy_mps: tuple[float, float] = (0.0, 0.0)
 
 
 def _min_radius(path: GeoPath) -> float:
@@ -114,9 +126,14 @@ def _start_beside(path: GeoPath, offset_m: float, heading_offset_rad: float) -> 
     return VesselState(x - offset_m * math.sin(g), y + offset_m * math.cos(g), g + heading_offset_rad)
 
 
-def training_set(n_paths: int = DEFAULT_PATHS, seed: int = DEFAULT_SEED) -> list[TrainingCase]:
-    """Half cubic polynomials, half straight-plus-arc paths (see the module docstring)."""
+def training_set(n_paths: int = DEFAULT_PATHS, seed: int = DEFAULT_SEED,
+                 speeds_mps: Sequence[float] = DEFAULT_SPEEDS_MPS, currents: bool = True
+                 ) -> list[TrainingCase]:
+    """Half cubic polynomials, half straight-plus-arc paths, each at every speed, in still water
+    and (`currents`) in a current of its own (see the module docstring). The paths and starts are
+    those of the first version of the procedure (same seed, same draws)."""
     rng = np.random.default_rng(seed)
+    cur_rng = np.random.default_rng([seed, 1])
     cases: list[TrainingCase] = []
     for i in range(n_paths):
         if i % 2 == 0:
@@ -134,7 +151,14 @@ def training_set(n_paths: int = DEFAULT_PATHS, seed: int = DEFAULT_SEED) -> list
                                    rng.uniform(300.0, 800.0), turn)
             init = _start_beside(path, rng.uniform(-20.0, 20.0), 0.0)
             name = f"arc-{i}"
-        cases.append(TrainingCase(name, path, init, path.length_m / SPEED_MPS * 1.25 + 60.0))
+        speed, direction = cur_rng.uniform(0.2, 0.5), cur_rng.uniform(-math.pi, math.pi)
+        waters = [("", (0.0, 0.0))]
+        if currents:
+            waters.append((" current", (speed * math.cos(direction), speed * math.sin(direction))))
+        for u in speeds_mps:
+            for label, water in waters:
+                cases.append(TrainingCase(f"{name} {u:g}mps{label}", path, init,
+                                          path.length_m / u * 1.6 + 150.0, float(u), water))
     return cases
 
 
@@ -144,34 +168,36 @@ def law_values(law: str, z: Sequence[float], lookahead: str) -> dict[str, Any]:
     values: dict[str, Any] = {d.name: d.decode(v) for d, v in zip(dims, z, strict=True)}
     if law == "aeclos":
         values["lookahead_max_m"] = values["lookahead_min_m"] + values.pop("lookahead_span_m")
-    elif lookahead == "paper":
+    elif lookahead == "paper" and law not in FREE_LAWS_WITHOUT_LOOKAHEAD:
         values["lookahead_m"] = PAPER_LOOKAHEAD_M
     return values
 
 
 def search_dims(law: str, lookahead: str) -> tuple[Dim, ...]:
     dims = SEARCH_SPACES[law]
-    if lookahead == "free":
-        if law == "aeclos":
-            dims = (FREE_AECLOS_MIN, *dims[1:])
-        else:
-            dims = (FREE_LOOKAHEAD, *dims)
+    if lookahead == "free" and law not in FREE_LAWS_WITHOUT_LOOKAHEAD:
+        dims = (FREE_LOOKAHEAD, *dims)
     return dims
 
 
 def build_law(law: str, values: dict[str, Any], vessel: VesselParams, gains: ControllerGains):
     params = PARAM_CLASSES[law](**values)
-    return PlosLaw(params, vessel, gains) if law == "plos" else LAW_CLASSES[law](params)  # type: ignore[call-arg]
+    if law in MODEL_LAWS:
+        return LAW_CLASSES[law](params, vessel, gains)  # type: ignore[call-arg]
+    return LAW_CLASSES[law](params)  # type: ignore[call-arg]
 
 
 def case_rmse(law: str, values: dict[str, Any], case: TrainingCase, vessel: VesselParams = PAPER_SIM,
               gains: ControllerGains = TABLE1_GAINS) -> float:
     run = run_closed_loop(build_law(law, values, vessel, gains), case.path, vessel, gains, case.initial,
-                          case.duration_s, SPEED_MPS, DT_S)
+                          case.duration_s, case.speed_mps, DT_S, current_xy_mps=case.current_xy_mps,
+                          stop_at_end=True)
     if not run.ok:
         return DIVERGED_PENALTY_M
     stats = cte_statistics(run.cross_track_m, run.s_m, case.path.length_m, DT_S)
-    return min(stats["cte_rmse_m"], DIVERGED_PENALTY_M) if stats["finite"] else DIVERGED_PENALTY_M
+    if not (stats["finite"] and stats["reached_end"]):
+        return DIVERGED_PENALTY_M
+    return min(stats["cte_rmse_m"], DIVERGED_PENALTY_M)
 
 
 def objective(law: str, values: dict[str, Any], cases: Sequence[TrainingCase],
@@ -271,13 +297,15 @@ def write_defaults(path: Path, results: dict[str, LawResult], meta: dict[str, An
 
 
 def run_procedure(evaluations: int = DEFAULT_EVALUATIONS, out: Path | None = None, seed: int = DEFAULT_SEED,
-                  n_paths: int = DEFAULT_PATHS, laws: Sequence[str] = LAWS, lookahead: str = "paper",
-                  workers: int = 2, progress: bool = True) -> dict[str, LawResult]:
+                  n_paths: int = DEFAULT_PATHS, laws: Sequence[str] = LAWS, lookahead: str = "free",
+                  workers: int = 2, progress: bool = True,
+                  speeds_mps: Sequence[float] = DEFAULT_SPEEDS_MPS, currents: bool = True
+                  ) -> dict[str, LawResult]:
     from usv_salvage.progress import progress_bar
 
     if evaluations < 1:
         raise ValueError(f"--evaluations = {evaluations}: expected >= 1")
-    cases = training_set(n_paths, seed)
+    cases = training_set(n_paths, seed, speeds_mps, currents)
     t0 = time.perf_counter()
     total = sum(evaluations if search_dims(law, lookahead) else 1 for law in laws)
     results: dict[str, LawResult] = {}
@@ -296,13 +324,17 @@ def run_procedure(evaluations: int = DEFAULT_EVALUATIONS, out: Path | None = Non
     runtime = time.perf_counter() - t0
     if out is not None:
         meta = {
-            "command": f"--evaluations {evaluations} --seed {seed} --paths {n_paths} --lookahead {lookahead}",
+            "command": (f"--evaluations {evaluations} --seed {seed} --paths {n_paths} --lookahead {lookahead}"
+                        f" --speeds {','.join(f'{u:g}' for u in speeds_mps)}"
+                        + ("" if currents else " --no-currents")),
             "method": "bayes_opt GP + expected improvement (xi = 0.01), seeded random start",
             "evaluations_per_law": evaluations,
             "seed": seed,
             "lookahead": lookahead,
-            "objective": "mean over training paths of cross-track RMSE (t = 0 to path end), m",
-            "training_paths": [c.name for c in cases],
+            "objective": "mean over training runs of cross-track RMSE (t = 0 to path end), m",
+            "speeds_mps": [float(u) for u in speeds_mps],
+            "currents": currents,
+            "training_runs": [c.name for c in cases],
             "runtime_s": round(runtime, 1),
         }
         write_defaults(Path(out), results, meta)
@@ -318,7 +350,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=DEFAULT_SEED)
     ap.add_argument("--paths", type=int, default=DEFAULT_PATHS, help="number of training paths")
     ap.add_argument("--laws", default=",".join(LAWS))
-    ap.add_argument("--lookahead", choices=("paper", "free"), default="paper")
+    ap.add_argument("--lookahead", choices=("free", "paper"), default="free")
+    ap.add_argument("--speeds", default=",".join(f"{u:g}" for u in DEFAULT_SPEEDS_MPS),
+                    help="comma-separated training speeds (m/s)")
+    ap.add_argument("--no-currents", action="store_true", help="train in still water only")
     ap.add_argument("--workers", type=int, default=2, help="threads running training paths")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -326,9 +361,15 @@ def main(argv: list[str] | None = None) -> int:
     for law in laws:
         if law not in LAWS:
             ap.error(f"--laws: {law!r} is not one of {', '.join(LAWS)}")
+    try:
+        speeds = [float(s) for s in args.speeds.split(",") if s.strip()]
+    except ValueError:
+        ap.error(f"--speeds = {args.speeds!r}: expected comma-separated speeds in m/s")
+    if not speeds or not all(math.isfinite(u) and u > 0.0 for u in speeds):
+        ap.error(f"--speeds = {args.speeds!r}: expected speeds > 0 m/s")
     t0 = time.perf_counter()
     results = run_procedure(args.evaluations, args.out, args.seed, args.paths, laws, args.lookahead,
-                            args.workers, not args.quiet)
+                            args.workers, not args.quiet, speeds, not args.no_currents)
     for law, r in results.items():
         vals = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.values.items())
         print(f"{law:7s} objective {r.objective_m:8.3f} m  ({r.evaluations} evaluations, "

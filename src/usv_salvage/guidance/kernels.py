@@ -6,7 +6,7 @@ Every law is one Numba kernel
         -> (psi_d_rad, cross_track_m, s_m, tangent_rad, curvature_1pm, curved, beta_rad)
 
 with
-- ``gstate`` (float64[N_GSTATE]): the law's own memory (projection hint, integral term,
+- ``gstate`` (float64[N_GSTATE]): the law's own memory (the followed projection, integral term,
   adaptive estimate, warm start, scratch); :func:`initial_gstate` gives the reset value;
 - ``gparams`` (float64[...]): the law's parameters, packed by its Python wrapper (slots below);
 - ``table``: the path's read-only segment table (``usv_salvage.paths.kernels``);
@@ -21,6 +21,10 @@ All five kernels are compiled eagerly with the same explicit signature
 (:data:`GUIDANCE_KERNEL_SIG`), so a compiled closed loop takes any of them as a first-class
 function of type :data:`GUIDANCE_KERNEL_TYPE` and is itself cached on disk
 (see ``usv_salvage.guidance.closed_loop``). The Python ``GuidanceLaw`` classes are thin wrappers.
+
+Every law projects through :func:`project_hinted`, the followed projection of
+``paths.kernels.path_follow``: it starts from the path start and then moves continuously along
+the path, so a law never jumps to another branch of a path that comes back near itself.
 
 Cross-track error convention (eq. 9, Fossen's LOS): y_e > 0 when the vessel is left of the path
 direction, and psi_d = gamma_c - atan(y_e / Delta) steers back. Past the end of the path the
@@ -38,7 +42,8 @@ import numpy as np
 from numba import types
 
 from usv_salvage.angles import wrap_angle
-from usv_salvage.paths.kernels import path_length, path_project
+from usv_salvage.controller import N_CONTROLLER_STATE
+from usv_salvage.paths.kernels import path_follow, path_length
 from usv_salvage.paths.segmentation import is_curved_kernel
 
 # --- ctx: what the loop tells the law --------------------------------------------------------
@@ -57,7 +62,12 @@ GS_LOOKAHEAD = 2   # lookahead distance used at the last step [m] (diagnostic)
 GS_AUX = 3         # ILOS: integral state y_int [s]; PLOS: predicted cost of the chosen beta
 GS_AUX2 = 4        # PLOS: cost evaluations at the last step (0 on straight segments)
 GS_CS0 = 5         # PLOS: scratch copy of the controller state for one prediction
-N_GSTATE = 10
+GS_HINT_X = GS_CS0 + N_CONTROLLER_STATE  # the last closest point (x, y, tangent): the followed
+GS_HINT_Y = GS_HINT_X + 1                # projection checks that it moves continuously
+GS_HINT_GAM = GS_HINT_X + 2
+GS_LAW0 = GS_HINT_X + 3  # first of the slots a law keeps for itself (plos-adaptive)
+N_GS_LAW = 12
+N_GSTATE = GS_LAW0 + N_GS_LAW
 
 # --- gparams: common header ------------------------------------------------------------------
 GP_LOOKAHEAD = 0   # Delta [m]
@@ -132,10 +142,15 @@ def held_curvature(table, s, kap):
 
 @njit
 def project_hinted(gstate, gparams, table, x, y):
-    """Closest point within the window around the stored hint; stores the new hint.
+    """The followed closest point (paths.kernels.path_follow: from the path start on the first
+    call, then continuously along the path); stores it as the next call's hint.
     Returns (s_m, tangent_rad, curvature_1pm, cross_track_m)."""
-    s, _xc, _yc, gam, kap, ye = path_project(table, x, y, gstate[GS_HINT], gparams[GP_WINDOW])
+    s, xc, yc, gam, kap, ye = path_follow(table, x, y, gstate[GS_HINT], gstate[GS_HINT_X],
+                                          gstate[GS_HINT_Y], gstate[GS_HINT_GAM], gparams[GP_WINDOW])
     gstate[GS_HINT] = s
+    gstate[GS_HINT_X] = xc
+    gstate[GS_HINT_Y] = yc
+    gstate[GS_HINT_GAM] = gam
     return s, gam, held_curvature(table, s, kap), ye
 
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from usv_salvage.controller import N_CONTROLLER_STATE
 from usv_salvage.errors import ParameterError
+from usv_salvage.guidance import adaptive_kernels as AK
 from usv_salvage.guidance import kernels as K
 from usv_salvage.guidance import plos_kernels as PK
 from usv_salvage.guidance.base import GuidanceLaw, GuidanceOutput
@@ -104,6 +105,14 @@ class CommonParams(_Validated):
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def has_required_fields(cls) -> bool:
+        """Some field has no default (the fair-tuning defaults file must give it)."""
+        import dataclasses
+
+        return any(f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+                   for f in fields(cls))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -247,6 +256,43 @@ class PlosParams(CommonParams):
         return gp
 
 
+@dataclass(frozen=True, kw_only=True)
+class PlosAdaptiveParams(CommonParams):
+    """plos-adaptive (``guidance.adaptive_kernels``). Its lookahead, horizon, drift bound, beta
+    rate and water filter are not parameters: they are read off the vessel and controller at the
+    desired speed (``guidance.design``). What is left: the prediction step and its RK4
+    sub-steps (as PLOS), the horizon in units of the LOS core's slowest lateral time constant,
+    and the finite-difference step of the Newton update on beta."""
+
+    _where: ClassVar[str] = "guidance.plos-adaptive"
+    step_s: float = _pos(default=PAPER_TSTEP_S)
+    substeps: int = field(default=DEFAULT_PLOS_SUBSTEPS, metadata={"check": _int_at_least(1)})
+    horizon_fraction: float = field(
+        default=0.3, metadata={"check": lambda w, n, v: check_range(w, n, v, 0.01, 10.0)})
+    newton_step_rad: float = field(
+        default=1e-3, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 0.1)})
+
+    def pack_with(self, vessel: Any, gains: ControllerGains, design: Any = None) -> np.ndarray:
+        """gparams for this vessel and controller; `design` (guidance.design.AdaptiveDesign)
+        defaults to the boat's, computed once and cached."""
+        from usv_salvage.guidance.design import adaptive_design
+
+        if design is None:
+            design = adaptive_design(vessel, gains, self)
+        n = design.speeds_mps.size
+        gp = self.header(AK.gparams_length(n), float(design.at(PAPER_SPEED_MPS)["lookahead_m"]))
+        gp[AK.GP_PA_TSTEP] = self.step_s
+        gp[AK.GP_PA_NSUB] = self.substeps
+        gp[AK.GP_PA_FD_STEP] = self.newton_step_rad
+        gp[AK.GP_PA_HORIZON_SCALE] = self.horizon_fraction
+        gp[AK.GP_PA_N_SPEEDS] = n
+        gp[AK.GP_PA_P0:AK.GP_PA_P0 + N_VESSEL_SLOTS] = vessel.as_array()
+        gp[AK.GP_PA_G0:AK.GP_PA_G0 + 6] = gains.as_array()
+        for j, col in enumerate(design.columns()):
+            gp[AK.GP_PA_TABLE0 + j * n:AK.GP_PA_TABLE0 + (j + 1) * n] = col
+        return gp
+
+
 def readonly_table(table: np.ndarray) -> np.ndarray:
     """The kernels take the table as a read-only C array (what paths.tables.assemble builds)."""
     t = np.ascontiguousarray(table, dtype=np.float64)
@@ -261,6 +307,11 @@ class KernelGuidanceLaw(GuidanceLaw):
 
     name: ClassVar[str] = ""
     kernel: ClassVar[Callable[..., tuple]]
+    # gstate slots that carry the law's dynamics from one period to the next (integral terms,
+    # estimates), with names: the states the closed-loop linearisation perturbs.
+    memory_slots: ClassVar[tuple[int, ...]] = ()
+    memory_names: ClassVar[tuple[str, ...]] = ()
+    memory_parity: ClassVar[tuple[int, ...]] = ()  # +1 / -1 under the port-starboard mirror
 
     def __init__(self, params: CommonParams, gparams: np.ndarray) -> None:
         self.params = params
@@ -337,6 +388,9 @@ class LosLaw(KernelGuidanceLaw):
 class IlosLaw(KernelGuidanceLaw):
     name = "ilos"
     kernel = staticmethod(K.ilos_step)
+    memory_slots = (K.GS_AUX,)
+    memory_names = ("ilos_integral_s",)
+    memory_parity = (-1,)
 
     def __init__(self, params: IlosParams) -> None:
         super().__init__(params, params.pack())
@@ -350,6 +404,9 @@ class IlosLaw(KernelGuidanceLaw):
 class AlosLaw(KernelGuidanceLaw):
     name = "alos"
     kernel = staticmethod(K.alos_step)
+    memory_slots = (K.GS_BETA,)
+    memory_names = ("beta_hat_rad",)
+    memory_parity = (-1,)
 
     def __init__(self, params: AlosParams) -> None:
         super().__init__(params, params.pack())
@@ -360,6 +417,9 @@ class AeclosLaw(KernelGuidanceLaw):
 
     name = "aeclos"
     kernel = staticmethod(K.aeclos_step)
+    memory_slots = (K.GS_BETA,)
+    memory_names = ("beta_hat_rad",)
+    memory_parity = (-1,)
     reconstruction = True
 
     def __init__(self, params: AeclosParams) -> None:
@@ -394,10 +454,45 @@ class PlosLaw(KernelGuidanceLaw):
         return out
 
 
+class PlosAdaptiveLaw(KernelGuidanceLaw):
+    """plos-adaptive: predictive LOS on every stretch, designed from the boat (see
+    PlosAdaptiveParams); like PLOS it needs the vessel and the controller gains."""
+
+    name = "plos-adaptive"
+    kernel = staticmethod(AK.plos_adaptive_step)
+    memory_slots = (K.GS_BETA, AK.GS_PA_CUR_X, AK.GS_PA_CUR_Y, AK.GS_PA_PREV_PSI, AK.GS_PA_PREV_U,
+                    AK.GS_PA_PREV_V, AK.GS_PA_PREV_R)
+    memory_names = ("beta_rad", "water_x_mps", "water_y_mps", "previous_psi_rad", "previous_u_mps",
+                    "previous_v_mps", "previous_r_radps")
+    memory_parity = (-1, 1, -1, -1, 1, -1, -1)
+
+    def __init__(self, params: PlosAdaptiveParams, vessel: Any, gains: ControllerGains,
+                 design: Any = None) -> None:
+        from usv_salvage.guidance.design import adaptive_design
+
+        self.vessel = vessel
+        self.gains = gains
+        self.design = design if design is not None else adaptive_design(vessel, gains, params)
+        super().__init__(params, params.pack_with(vessel, gains, self.design))
+
+    def _diagnostics(self, beta: float) -> dict[str, float]:
+        d = super()._diagnostics(beta)
+        d["predicted_cost"] = float(self.gstate[K.GS_AUX])
+        d["cost_evaluations"] = float(self.gstate[K.GS_AUX2])
+        d["horizon_steps"] = float(self.gstate[AK.GS_PA_HORIZON])
+        d["beta_max_rad"] = float(self.gstate[AK.GS_PA_BETA_MAX])
+        d["water_x_mps"] = float(self.gstate[AK.GS_PA_CUR_X])
+        d["water_y_mps"] = float(self.gstate[AK.GS_PA_CUR_Y])
+        return d
+
+
 PARAM_CLASSES: dict[str, type[CommonParams]] = {
     "los": LosParams, "ilos": IlosParams, "aeclos": AeclosParams, "alos": AlosParams,
-    "plos": PlosParams,
+    "plos": PlosParams, "plos-adaptive": PlosAdaptiveParams,
 }
 LAW_CLASSES: dict[str, type[KernelGuidanceLaw]] = {
     "los": LosLaw, "ilos": IlosLaw, "aeclos": AeclosLaw, "alos": AlosLaw, "plos": PlosLaw,
+    "plos-adaptive": PlosAdaptiveLaw,
 }
+# Laws whose prediction runs the vessel model and controller: built with (params, vessel, gains).
+MODEL_LAWS = ("plos", "plos-adaptive")

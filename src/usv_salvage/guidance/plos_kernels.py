@@ -60,6 +60,8 @@ from usv_salvage.guidance.kernels import (
     GS_BETA,
     GS_CS0,
     GS_HINT,
+    GS_HINT_GAM,
+    GS_HINT_X,
     GS_LOOKAHEAD,
     guidance_kernel,
     held_curvature,
@@ -246,9 +248,11 @@ def plos_search(gstate, gparams, table, ctx, x, y, psi, u, v, r, s0, gam0, kap0,
 def plos_cost_grid(gstate, gparams, table, ctx, x, y, psi, u, v, r, betas, out):
     """Cost of every candidate in `betas` (reference for tests and figures); writes `out`.
     Leaves gstate's hint untouched (projects once from it)."""
-    hint = gstate[GS_HINT]
+    saved = gstate[GS_HINT:GS_HINT + 1].copy()
+    saved_point = gstate[GS_HINT_X:GS_HINT_GAM + 1].copy()
     s0, gam0, kap0, ye0 = project_hinted(gstate, gparams, table, x, y)
-    gstate[GS_HINT] = hint
+    gstate[GS_HINT] = saved[0]
+    gstate[GS_HINT_X:GS_HINT_GAM + 1] = saved_point
     for j in range(betas.shape[0]):
         out[j] = plos_predict_cost(betas[j], gstate, gparams, table, ctx, x, y, psi, u, v, r,
                                    s0, gam0, kap0, ye0)

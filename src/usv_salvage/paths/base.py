@@ -173,6 +173,39 @@ class Path(ABC):
             at_end=bool(s >= total - 1e-9 * max(1.0, total)),
         )
 
+    def follow(
+        self,
+        x_m: float,
+        y_m: float,
+        previous: Projection | None = None,
+        window_m: float = DEFAULT_PROJECTION_WINDOW_M,
+    ) -> Projection:
+        """The closest point of a path being FOLLOWED (what every guidance law uses): without
+        `previous`, the first local minimum of the distance along the path from its start; with
+        the previous call's result, the closest point reached continuously from it, never a jump
+        to another part of the path (a hairpin's other leg, a figure-eight's other loop, the end
+        of a closed loop). See :func:`usv_salvage.paths.kernels.path_follow`."""
+        for name, value in (("x_m", x_m), ("y_m", y_m)):
+            if not math.isfinite(value):
+                raise PathError(f"follow: argument '{name}' = {value!r}: expected a finite number")
+        if not (window_m >= 0.0):
+            raise PathError(f"follow: argument 'window_m' = {window_m!r}: expected >= 0")
+        if previous is None:
+            prev = (-1.0, 0.0, 0.0, 0.0)
+        else:
+            prev = (previous.s_m, previous.x_m, previous.y_m, previous.tangent_rad)
+        s, xc, yc, g, kap, ye = k.path_follow(self._table, float(x_m), float(y_m), *prev, float(window_m))
+        total = self.length_m
+        return Projection(
+            s_m=float(s),
+            x_m=float(xc),
+            y_m=float(yc),
+            tangent_rad=float(g),
+            curvature_1pm=float(kap),
+            cross_track_m=float(ye),
+            at_end=bool(s >= total - 1e-9 * max(1.0, total)),
+        )
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}(length_m={self.length_m:.6g}, segments={self._table.shape[0]})"
 

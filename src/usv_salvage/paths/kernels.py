@@ -479,6 +479,86 @@ def path_project(
     return s, xc, yc, gamma, curv, y_e
 
 
+# Resolution of the walk that keeps a followed projection on its branch (path_follow): two local
+# minima of the distance to a path lie at least about pi times the local radius of curvature
+# apart, so a 1 m walk separates them on any path a boat can follow.
+FOLLOW_STEP_M = 1.0
+# A projection may move against the sign of the along-track offset by this much (round-off).
+_ALONG_TOL_M = 1e-6
+
+
+@njit
+def _along(table: np.ndarray, x_m: float, y_m: float, s_m: float) -> float:
+    """(p - c(s)) . t(s): > 0 where the distance to the path decreases with s."""
+    xc, yc, g, _k = path_eval(table, s_m)
+    return (x_m - xc) * math.cos(g) + (y_m - yc) * math.sin(g)
+
+
+@njit
+def _descends(table: np.ndarray, x_m: float, y_m: float, s_a: float, s_b: float) -> bool:
+    """The distance decreases monotonically from s_a to s_b (checked every FOLLOW_STEP_M)."""
+    direction = 1.0 if s_b >= s_a else -1.0
+    n = int(abs(s_b - s_a) / FOLLOW_STEP_M)
+    for k in range(n):
+        if direction * _along(table, x_m, y_m, s_a + direction * k * FOLLOW_STEP_M) < -_ALONG_TOL_M:
+            return False
+    return True
+
+
+@njit
+def _descend(table: np.ndarray, x_m: float, y_m: float, s_start: float, along_start: float):
+    """The local minimum of the distance reached by walking downhill along the path from s_start
+    (steps of FOLLOW_STEP_M, then the exact closest point inside the last step)."""
+    total = path_length(table)
+    if along_start == 0.0:
+        return path_project(table, x_m, y_m, s_start, 0.0)
+    direction = 1.0 if along_start > 0.0 else -1.0
+    s = s_start
+    while True:
+        s_next = min(max(s + direction * FOLLOW_STEP_M, 0.0), total)
+        if s_next == s or direction * _along(table, x_m, y_m, s_next) <= 0.0:
+            break
+        s = s_next
+    return path_project(table, x_m, y_m, 0.5 * (s + s_next), 0.5 * abs(s_next - s))
+
+
+@njit
+def path_follow(
+    table: np.ndarray, x_m: float, y_m: float, s_prev_m: float, xc_prev_m: float, yc_prev_m: float,
+    tangent_prev_rad: float, window_m: float,
+) -> tuple[float, float, float, float, float, float]:
+    """The closest point of a path that a vessel FOLLOWS: it never jumps to another part of the path.
+
+    First call (``s_prev_m < 0``): the first local minimum of the distance along the path from its
+    start, i.e. where the vessel ends up walking downhill from s = 0 (the closest point of the
+    whole path when the distance decreases all the way to it, as for a vessel starting beside
+    the path's start). Afterwards, with the previous closest point (s, point, tangent): the
+    closest point within +-window of it, kept only if the distance decreases monotonically from
+    the previous point to it; otherwise the local minimum reached downhill from the previous
+    point. So the projection moves continuously along the path: it cannot jump across a hairpin,
+    to the other branch of a figure-eight, or to the end of a closed loop, and it reaches the end
+    only by following the path there.
+
+    Returns what :func:`path_project` returns. Where the windowed result is kept (every step of
+    an ordinary run) it is that function's result, bit for bit.
+    """
+    if s_prev_m < 0.0:
+        res = path_project(table, x_m, y_m, -1.0, window_m)
+        if _descends(table, x_m, y_m, 0.0, res[0]):
+            return res
+        return _descend(table, x_m, y_m, 0.0, _along(table, x_m, y_m, 0.0))
+    res = path_project(table, x_m, y_m, s_prev_m, window_m)
+    ds = res[0] - s_prev_m
+    along = (x_m - xc_prev_m) * math.cos(tangent_prev_rad) + (y_m - yc_prev_m) * math.sin(tangent_prev_rad)
+    if ds == 0.0:
+        return res
+    if (along if ds > 0.0 else -along) >= -_ALONG_TOL_M and (
+        abs(ds) <= FOLLOW_STEP_M or _descends(table, x_m, y_m, s_prev_m, res[0])
+    ):
+        return res
+    return _descend(table, x_m, y_m, s_prev_m, along)
+
+
 @njit
 def second_derivative_kernel(tangent_rad: float, curvature_1pm: float) -> float:
     """d^2y/dx^2 of the path seen as y(x) (eq. 13): (y'' x' - x'' y') / x'^3.

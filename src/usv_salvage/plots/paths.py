@@ -17,9 +17,10 @@ from usv_salvage.plots import register_plotter
 
 STRAIGHT_COLOR = "0.55"
 CURVED_COLOR = "C3"
-LAW_COLORS = {"los": "C0", "ilos": "C1", "aeclos": "C2", "alos": "C4", "plos": "C3"}
+LAW_COLORS = {"los": "C0", "ilos": "C1", "aeclos": "C2", "alos": "C4", "plos": "C3",
+              "plos-adaptive": "C5"}
 LAW_LABELS = {"los": "LOS", "ilos": "ILOS", "aeclos": "AECLOS (reconstr.)", "alos": "ALOS",
-              "plos": "PLOS"}
+              "plos": "PLOS", "plos-adaptive": "PLOS-adaptive"}
 
 
 def draw_segmentation(ax, path: Path, speed_mps: float, r_max_radps: float, lw: float = 2.5) -> None:
