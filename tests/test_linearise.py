@@ -11,7 +11,6 @@ import pytest
 from usv_salvage.errors import ParameterError
 from usv_salvage.guidance import linearise_closed_loop, make_guidance
 from usv_salvage.guidance.closed_loop import run_closed_loop
-from usv_salvage.guidance.linearise import cruise_propeller_speed
 from usv_salvage.params import PAPER_EXPERIMENT, PAPER_SIM, TABLE1_GAINS
 from usv_salvage.paths import LinePath
 from usv_salvage.types import VesselState
@@ -41,8 +40,6 @@ def _envelope_rate(name: str, speed: float, y0: float, duration: float, **kw) ->
     """Growth rate [1/s] of |y_e| in simulation from a small offset with the vessel at speed:
     log of the envelope over the last 150 s against that over 100-250 s."""
     line = LinePath((-100.0, 0.0), (speed * duration + 1000.0, 0.0))
-    n0 = cruise_propeller_speed(PAPER_SIM.as_array(), speed)
-    assert n0 > 0.0
     law = make_guidance(name, PAPER_SIM, TABLE1_GAINS, **kw)
     run = run_closed_loop(law, line, PAPER_SIM, TABLE1_GAINS, VesselState(0.0, y0, 0.0, speed),
                           duration, speed)

@@ -64,7 +64,8 @@ def test_state_is_finite_and_reset_from_rest():
     law = adaptive()
     law.set_context(5.0)
     out = law.update(LinePath((0.0, 0.0), (100.0, 0.0)), VesselState(0.0, 40.0, 0.0), 0.1)
-    assert math.isfinite(out.psi_d_rad) and abs(out.diagnostics["beta_rad"]) <= out.diagnostics["beta_max_rad"]
+    assert math.isfinite(out.psi_d_rad)
+    assert abs(out.diagnostics["beta_rad"]) <= out.diagnostics["beta_max_rad"]
     assert {"horizon_steps", "water_x_mps", "predicted_cost"} <= set(out.diagnostics)
 
 

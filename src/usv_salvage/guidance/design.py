@@ -36,10 +36,12 @@ from usv_salvage.errors import ParameterError
 from usv_salvage.guidance.adaptive_kernels import N_PA_CURVATURES as N_CURVATURES
 from usv_salvage.model import vessel_derivative
 from usv_salvage.params import P_N_MAX, ControllerGains
+from usv_salvage.vessels import cruise_propeller_rps
 
 N_DESIGN_SPEEDS = 12
 DESIGN_SPEED_FRACTIONS = (0.02, 0.9)  # of the top speed, geometrically spaced
-LOOKAHEAD_SEARCH_LENGTHS = (0.2, 500.0)  # the lookahead is searched in this range of boat lengths
+LOOKAHEAD_SEARCH_LENGTHS = (0.2, 500.0)  # the lookahead is searched in this range of boat lengths,
+# extended by decades when the best lies at its lower end (a small, agile boat at low speed)
 
 
 @dataclass(frozen=True)
@@ -71,50 +73,33 @@ class AdaptiveDesign:
              "water_time_constant_s"), self.columns()[1:6], strict=True)}
 
 
-def _du(p: np.ndarray, u: float, n: float) -> float:
-    return float(vessel_derivative(0.0, u, 0.0, 0.0, n, n, p, 0.0, 0.0)[3])
-
-
-def top_speed_mps(p: np.ndarray) -> float:
-    """Straight-line speed with both propellers at n_max."""
-    from scipy.optimize import brentq
-
-    n_max = float(p[P_N_MAX])
-    hi = 1.0
-    while _du(p, hi, n_max) > 0.0:
-        hi *= 2.0
-        if hi > 1e3:
-            raise ParameterError("vessel", "", "a finite top speed (surge drag that grows with speed)",
-                                 "plos-adaptive design")
-    return float(brentq(lambda u: _du(p, u, n_max), 0.0, hi, xtol=1e-12))
-
-
 def steady_turn(p: np.ndarray, speed_mps: float, n0: float) -> tuple[float, float, float]:
     """(sideslip_rad, yaw_rate_radps, curvature_1pm) of the tightest steady turn at surge speed
-    `speed_mps`: one propeller at n_max, the other, the sway and the yaw rate such that u, v, r
-    are steady (curvature = yaw rate / ground speed). Both turn directions are solved; the
-    larger magnitudes are returned (zeros where none exists)."""
+    `speed_mps`: the outer propeller at n_max and the inner one, the sway and the yaw rate such
+    that u, v, r are steady; where holding the speed would need the inner one beyond -n_max (a
+    slow, powerful boat), the inner one at -n_max and the outer one free. Curvature = yaw rate /
+    ground speed. Both turn directions are solved; the larger magnitudes are returned (zeros
+    where no steady turn exists)."""
     from scipy.optimize import fsolve
 
     n_max = float(p[P_N_MAX])
-    best_beta = 0.0
-    best_r = 0.0
-    best_k = 0.0
+    best = (0.0, 0.0, 0.0)
     for side in (1, -1):
-        def f(z: np.ndarray, side: int = side) -> list[float]:
-            n_other, v, r = z
-            nl, nr = (n_other, n_max) if side > 0 else (n_max, n_other)
-            d = vessel_derivative(0.0, speed_mps, v, r, nl, nr, p, 0.0, 0.0)
-            return [float(d[3]), float(d[4]), float(d[5])]
+        for fixed in (n_max, -n_max):  # the outer propeller at +n_max, else the inner at -n_max
+            def f(z: np.ndarray, side: int = side, fixed: float = fixed) -> list[float]:
+                free, v, r = z
+                outer, inner = (fixed, free) if fixed > 0.0 else (free, fixed)
+                nl, nr = (inner, outer) if side > 0 else (outer, inner)
+                d = vessel_derivative(0.0, speed_mps, v, r, nl, nr, p, 0.0, 0.0)
+                return [float(d[3]), float(d[4]), float(d[5])]
 
-        sol, _info, ier, _msg = fsolve(f, [n0, 0.0, 0.0], full_output=True, xtol=1e-12)
-        n_other, v, r = (float(c) for c in sol)
-        if ier != 1 or abs(n_other) > n_max * (1.0 + 1e-9) or not np.all(np.isfinite(sol)):
-            continue
-        best_beta = max(best_beta, abs(math.atan2(v, speed_mps)))
-        best_r = max(best_r, abs(r))
-        best_k = max(best_k, abs(r) / math.hypot(speed_mps, v))
-    return best_beta, best_r, best_k
+            sol, _info, ier, _msg = fsolve(f, [n0, 0.0, 0.0], full_output=True, xtol=1e-12)
+            free, v, r = (float(c) for c in sol)
+            if ier == 1 and np.all(np.isfinite(sol)) and abs(free) <= n_max * (1.0 + 1e-9):
+                best = (max(best[0], abs(math.atan2(v, speed_mps))), max(best[1], abs(r)),
+                        max(best[2], abs(r) / math.hypot(speed_mps, v)))
+                break
+    return best
 
 
 def turn_sideslip(p: np.ndarray, speed_mps: float, n0: float, curvature_1pm: np.ndarray) -> np.ndarray:
@@ -210,6 +195,14 @@ def best_lookahead(vessel, gains: ControllerGains, speed_mps: float, dt_s: float
     grid = np.linspace(lo, hi, grid_points)
     vals = [cost(g) for g in grid]
     i = int(np.argmin(vals))
+    for _ in range(3):  # the best at the lower end: look a decade further down
+        if i != 0 or not math.isfinite(vals[0]):
+            break
+        step = grid[1] - grid[0]
+        lower = np.arange(grid[0] - math.log(10.0), grid[0] - 0.5 * step, step)
+        grid = np.concatenate([lower, grid])
+        vals = [cost(g) for g in lower] + vals
+        i = int(np.argmin(vals))
     if not math.isfinite(vals[i]):
         raise ParameterError("speed_mps", speed_mps, "a speed at which some LOS lookahead in "
                              f"[{bounds_m[0]:.3g}, {bounds_m[1]:.3g}] m gives a stable loop",
@@ -229,23 +222,23 @@ def best_lookahead(vessel, gains: ControllerGains, speed_mps: float, dt_s: float
             a, c, fc = c, d, fd
             d = a + gr * (b - a)
             fd = cost(d)
-    x = c if fc < fd else d
+    x = min((k for k, p in cache.items() if p is not None), key=cost)  # the best point evaluated
     return CoreDesign(float(math.exp(x)), cache[x])  # type: ignore[arg-type]
 
 
 @lru_cache(maxsize=32)
-def _core_design_cached(p_bytes: bytes, g_bytes: bytes, length_m: float, dt_s: float) -> AdaptiveDesign:
-    from usv_salvage.guidance.linearise import cruise_propeller_speed
+def _core_design_cached(vessel, gains: ControllerGains, dt_s: float) -> AdaptiveDesign:
+    from usv_salvage.guidance.linearise import calm
 
-    p = np.frombuffer(p_bytes, dtype=np.float64).copy()
-    gains = ControllerGains.from_array(np.frombuffer(g_bytes, dtype=np.float64))
-    vessel = _PackedVessel(p, length_m)
-    top = top_speed_mps(p)
+    vessel = calm(vessel)
+    p = np.ascontiguousarray(vessel.as_array(), dtype=np.float64)
+    length_m = float(vessel.length_m)
+    top = vessel.steady_speed_mps(vessel.n_max_rps)
     speeds = top * np.geomspace(DESIGN_SPEED_FRACTIONS[0], DESIGN_SPEED_FRACTIONS[1], N_DESIGN_SPEEDS)
     bounds = (LOOKAHEAD_SEARCH_LENGTHS[0] * length_m, LOOKAHEAD_SEARCH_LENGTHS[1] * length_m)
     cols: dict[str, list] = {k: [] for k in ("d", "t", "b", "r", "w", "k", "vyy", "vyc", "vcc", "f")}
     for u in speeds:
-        n0 = cruise_propeller_speed(p, float(u))
+        n0 = cruise_propeller_rps(vessel, float(u))
         core = best_lookahead(vessel, gains, float(u), dt_s, bounds)
         d = core.lookahead_m
         terminal = core.terminal(float(u))
@@ -268,22 +261,9 @@ def _core_design_cached(p_bytes: bytes, g_bytes: bytes, length_m: float, dt_s: f
                                     ("d", "t", "b", "r", "w", "k", "vyy", "vyc", "vcc", "f")))
 
 
-class _PackedVessel:
-    """The packed parameter vector as the vessel object linearise_closed_loop takes."""
-
-    def __init__(self, p: np.ndarray, length_m: float) -> None:
-        self._p = p
-        self.length_m = length_m
-
-    def as_array(self) -> np.ndarray:
-        return self._p.copy()
-
-
 def core_design(vessel, gains: ControllerGains, dt_s: float = 0.1) -> AdaptiveDesign:
     """The design table with the LOS core's terminal cost (cached)."""
-    p = np.ascontiguousarray(vessel.as_array(), dtype=np.float64)
-    g = np.ascontiguousarray(gains.as_array(), dtype=np.float64)
-    return _core_design_cached(p.tobytes(), g.tobytes(), float(vessel.length_m), float(dt_s))
+    return _core_design_cached(vessel, gains, float(dt_s))
 
 
 def adaptive_design(vessel, gains: ControllerGains, params) -> AdaptiveDesign:

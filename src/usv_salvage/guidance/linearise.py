@@ -13,8 +13,8 @@ it. F is evaluated with the very compiled kernels the simulator runs (the law's 
 ``controller.controller_step``, ``model.actuate_propeller``, ``model.advance_components``), so
 the linearisation works for any vessel model kind the packed parameter vector describes.
 
-The equilibrium is straight motion at the given speed on the path: y = psi = v = r = 0, both
-propellers at the speed n0 where thrust balances drag (found through ``model.vessel_derivative``),
+The equilibrium is straight motion at the given speed on the path in calm water: y = psi = v =
+r = 0, both propellers at the speed n0 where thrust balances drag (``vessels.cruise_propeller_rps``),
 the speed integral holding n0, the law's memory at the value it settles to there. The Jacobian
 is a central difference of F; its eigenvalues mu are the closed loop's discrete multipliers
 (stable iff all |mu| < 1) and lambda = ln(mu) / dt the equivalent continuous eigenvalues [1/s].
@@ -34,9 +34,10 @@ from usv_salvage.controller import C_HAS_PREV, N_CONTROLLER_STATE, controller_st
 from usv_salvage.errors import ParameterError
 from usv_salvage.guidance import kernels as K
 from usv_salvage.model import actuate_propeller, advance_components, vessel_derivative
-from usv_salvage.params import G_KVI, G_KVP, P_N_MAX, TABLE1_GAINS, ControllerGains
+from usv_salvage.params import G_KVI, G_KVP, TABLE1_GAINS, ControllerGains
 from usv_salvage.paths.kernels import path_length
 from usv_salvage.sim.simulator import DEFAULT_PLANT_SUBSTEP_S
+from usv_salvage.vessels import cruise_propeller_rps
 
 # Layout of z (the law's memory slots follow Z_LAW0).
 Z_Y, Z_PSI, Z_U, Z_V, Z_R, Z_N_LEFT, Z_N_RIGHT = range(7)
@@ -214,21 +215,11 @@ def _continuous(mu: np.ndarray, dt_s: float) -> np.ndarray:
     return lam
 
 
-def cruise_propeller_speed(p: np.ndarray, speed_mps: float) -> float:
-    """Propeller speed n0 (both propellers) at which the vessel holds `speed_mps` on a straight
-    course in still water: the root of the surge acceleration (model.vessel_derivative)."""
-    from scipy.optimize import brentq
-
-    def du(n: float) -> float:
-        return float(vessel_derivative(0.0, speed_mps, 0.0, 0.0, n, n, p, 0.0, 0.0)[3])
-
-    n_max = float(p[P_N_MAX])
-    if du(n_max) < 0.0:
-        raise ParameterError("speed_mps", speed_mps, "a speed the vessel holds with both propellers "
-                             f"at most n_max = {n_max} r/s", "closed-loop linearisation")
-    if du(0.0) >= 0.0:
-        return 0.0
-    return float(brentq(du, 0.0, n_max, xtol=1e-14, rtol=1e-14, maxiter=200))
+def calm(vessel: Any) -> Any:
+    """The vessel without a constant disturbance (the general model's identified wind): straight
+    motion is an equilibrium only in calm water, and a disturbance is the day's, not the boat's."""
+    without = getattr(vessel, "without_disturbance", None)
+    return without() if callable(without) else vessel
 
 
 def _line_table() -> np.ndarray:
@@ -255,9 +246,15 @@ class _Equilibrium:
 def straight_equilibrium(vessel: Any, gains: ControllerGains, speed_mps: float) -> _Equilibrium:
     if not (isinstance(speed_mps, int | float) and math.isfinite(speed_mps) and speed_mps > 0.0):
         raise ParameterError("speed_mps", speed_mps, "a finite speed > 0", "closed-loop linearisation")
+    vessel = calm(vessel)
     p = np.ascontiguousarray(vessel.as_array(), dtype=np.float64)
     g = np.ascontiguousarray(gains.as_array(), dtype=np.float64)
-    n0 = cruise_propeller_speed(p, float(speed_mps))
+    top = vessel.steady_speed_mps(vessel.n_max_rps)
+    if speed_mps > top:
+        raise ParameterError("speed_mps", speed_mps, f"a speed the vessel holds with both propellers at "
+                             f"most n_max = {vessel.n_max_rps} r/s (top speed {top:.3f} m/s)",
+                             "closed-loop linearisation")
+    n0 = cruise_propeller_rps(vessel, float(speed_mps))
     # The speed PID holds n0 through its integral (n_v = 2 n0 = k_vi * integral); without
     # integral action it needs a standing speed error, so u_d sits above the speed.
     u_d = float(speed_mps)
@@ -335,8 +332,9 @@ def linearise_closed_loop(law: Any, vessel: Any, gains: ControllerGains = TABLE1
 def yaw_damping_1ps(vessel: Any, speed_mps: float) -> float:
     """d r' / d r of the vessel model on a straight run at `speed_mps` (model.vessel_derivative,
     central difference): the open-loop yaw damping rate, -1 / (yaw time constant)."""
+    vessel = calm(vessel)
     p = np.ascontiguousarray(vessel.as_array(), dtype=np.float64)
-    n0 = cruise_propeller_speed(p, float(speed_mps)) if speed_mps > 0.0 else 0.0
+    n0 = cruise_propeller_rps(vessel, float(speed_mps))
     h = 1e-6
     up = vessel_derivative(0.0, speed_mps, 0.0, h, n0, n0, p, 0.0, 0.0)[5]
     dn = vessel_derivative(0.0, speed_mps, 0.0, -h, n0, n0, p, 0.0, 0.0)[5]
