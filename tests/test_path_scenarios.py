@@ -151,3 +151,16 @@ def test_fairness_procedure_smoke(tmp_path):
     g = make_guidance("ilos", PAPER_SIM, TABLE1_GAINS, defaults=data)
     assert g.params.sigma_mps == pytest.approx(res["ilos"].values["sigma_mps"], rel=1e-5)
     assert g.params.lookahead_m == 13.0
+    # A later run for one law keeps the others (runs for different laws can share the file).
+    fairness.write_defaults(out, {"los": res["los"]}, {"command": "again", "seed": 2}, keep=data)
+    merged = read_defaults_file(out)
+    assert merged["ilos"] == data["ilos"] and merged["objective"]["ilos"] == data["objective"]["ilos"]
+    assert merged["procedure"]["runs"] == {"los": "again", "ilos": "test"}
+
+
+def test_training_paths_are_not_the_held_out_ones():
+    from usv_salvage.guidance.heldout import heldout_paths
+
+    train = {c.path.to_spec().__repr__() for c in fairness.training_set()}
+    held = {p.to_spec().__repr__() for _f, _n, p, _s, _c in heldout_paths()}
+    assert not train & held and len(held) == 12

@@ -92,11 +92,11 @@ SEARCH_SPACES: dict[str, tuple[Dim, ...]] = {
     "ilos": (Dim("sigma_mps", 1e-5, 10.0, log=True),),
     "alos": (Dim("adaptation_gain_1pms", 1e-7, 1.0, log=True),),
     "aeclos": (
-        Dim("lookahead_min_m", 2.0, 60.0, log=True),
-        Dim("lookahead_span_m", 0.0, 400.0),     # lookahead_max_m = lookahead_min_m + span
-        Dim("constraint_m", 2.0, 1000.0, log=True),
-        Dim("adaptation_gain_1pm", 1e-7, 10.0, log=True),
-        Dim("beta_max_rad", math.radians(2.0), math.radians(85.0)),
+        Dim("lookahead_min_m", 2.0, 400.0, log=True),
+        Dim("lookahead_span_m", 0.0, 1000.0),    # lookahead_max_m = lookahead_min_m + span
+        Dim("constraint_m", 0.5, 1000.0, log=True),
+        Dim("adaptation_gain_1pm", 1e-7, 1000.0, log=True),
+        Dim("beta_max_rad", math.radians(0.5), math.radians(85.0)),
     ),
     # The horizon's upper end is a 60 s prediction (the control-cycle cost grows with it).
     "plos": (Dim("horizon_steps", 10, 600, integer=True, log=True),),
@@ -274,41 +274,80 @@ def _fmt(v: Any) -> str:
     raise TypeError(type(v))
 
 
-def write_defaults(path: Path, results: dict[str, LawResult], meta: dict[str, Any]) -> None:
+def write_defaults(path: Path, results: dict[str, LawResult], meta: dict[str, Any],
+                   keep: dict[str, Any] | None = None) -> None:
+    """Write the defaults file: [procedure] (`meta`), [procedure.runs] (the command each law was
+    tuned with), [objective] and one table per law. `keep` (a parsed earlier file) supplies the
+    laws this run did not tune, with their objectives and commands."""
+    keep = keep or {}
+    kept_laws = [law for law in LAWS if law not in results and isinstance(keep.get(law), dict)]
+    kept_obj = keep.get("objective", {})
+    kept_runs = keep.get("procedure", {}).get("runs", {})
     lines = [
         "# Guidance-law parameters shipped as make_guidance defaults.",
-        "# Written by: python -m usv_salvage.guidance.fairness " + meta["command"],
-        "# One procedure, the same budget for every law, training paths that are not the reported",
-        "# ones (see usv_salvage/guidance/fairness.py). Do not edit by hand: re-run the procedure.",
+        "# Written by: python -m usv_salvage.guidance.fairness (the command of each law is in",
+        "# [procedure.runs]). One procedure, the same budget for every law, training paths that are",
+        "# neither the reported nor the held-out ones (see usv_salvage/guidance/fairness.py).",
+        "# Do not edit by hand: re-run the procedure.",
         "",
         "[procedure]",
     ]
     for key, value in meta.items():
         lines.append(f"{key} = {_fmt(value)}")
-    lines += ["", "[objective]  # mean cross-track RMSE over the training paths (m)"]
-    for law, r in results.items():
-        lines.append(f"{law} = {_fmt(r.objective_m)}")
-    for law, r in results.items():
+    lines += ["", "[procedure.runs]  # the command each law was tuned with"]
+    for law in LAWS:
+        if law in results:
+            lines.append(f"{law} = {_fmt(meta['command'])}")
+        elif law in kept_laws and law in kept_runs:
+            lines.append(f"{law} = {_fmt(kept_runs[law])}")
+    lines += ["", "[objective]  # mean cross-track RMSE over the training runs (m)"]
+    for law in LAWS:
+        if law in results:
+            lines.append(f"{law} = {_fmt(results[law].objective_m)}")
+        elif law in kept_laws and law in kept_obj:
+            lines.append(f"{law} = {_fmt(float(kept_obj[law]))}")
+    for law in LAWS:
+        values = results[law].values if law in results else keep.get(law) if law in kept_laws else None
+        if values is None:
+            continue
         lines += ["", f"[{law}]"]
-        for key, value in r.values.items():
+        for key, value in values.items():
             lines.append(f"{key} = {_fmt(value)}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path)
 
 
 def run_procedure(evaluations: int = DEFAULT_EVALUATIONS, out: Path | None = None, seed: int = DEFAULT_SEED,
                   n_paths: int = DEFAULT_PATHS, laws: Sequence[str] = LAWS, lookahead: str = "free",
                   workers: int = 2, progress: bool = True,
-                  speeds_mps: Sequence[float] = DEFAULT_SPEEDS_MPS, currents: bool = True
-                  ) -> dict[str, LawResult]:
+                  speeds_mps: Sequence[float] = DEFAULT_SPEEDS_MPS, currents: bool = True,
+                  update: bool = False) -> dict[str, LawResult]:
+    """Tune `laws` (see the module docstring). With `out`, the file is written after every law
+    (a long run keeps what it finished); with `update`, the laws of `out` that this run does
+    not tune are kept (re-read at every write, so runs for different laws may share one file)."""
+    from usv_salvage.guidance.defaults import read_defaults_file
     from usv_salvage.progress import progress_bar
 
     if evaluations < 1:
         raise ValueError(f"--evaluations = {evaluations}: expected >= 1")
     cases = training_set(n_paths, seed, speeds_mps, currents)
-    t0 = time.perf_counter()
     total = sum(evaluations if search_dims(law, lookahead) else 1 for law in laws)
     results: dict[str, LawResult] = {}
+    meta = {
+        "command": (f"--evaluations {evaluations} --seed {seed} --paths {n_paths} --lookahead {lookahead}"
+                    f" --speeds {','.join(f'{u:g}' for u in speeds_mps)}"
+                    + ("" if currents else " --no-currents")),
+        "method": "bayes_opt GP + expected improvement (xi = 0.01), seeded random start",
+        "evaluations_per_law": evaluations,
+        "seed": seed,
+        "lookahead": lookahead,
+        "objective": "mean over training runs of cross-track RMSE (t = 0 to path end), m",
+        "speeds_mps": [float(u) for u in speeds_mps],
+        "currents": currents,
+        "training_runs": [c.name for c in cases],
+    }
     pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 else None
     try:
         with progress_bar(total, "fair tuning", disable=not progress) as bar:
@@ -318,26 +357,12 @@ def run_procedure(evaluations: int = DEFAULT_EVALUATIONS, out: Path | None = Non
 
             for law in laws:
                 results[law] = tune_law(law, evaluations, cases, seed, lookahead, pool, tick)
+                if out is not None:
+                    keep = read_defaults_file(out) if update and Path(out).exists() else None
+                    write_defaults(Path(out), results, meta, keep)
     finally:
         if pool is not None:
             pool.shutdown()
-    runtime = time.perf_counter() - t0
-    if out is not None:
-        meta = {
-            "command": (f"--evaluations {evaluations} --seed {seed} --paths {n_paths} --lookahead {lookahead}"
-                        f" --speeds {','.join(f'{u:g}' for u in speeds_mps)}"
-                        + ("" if currents else " --no-currents")),
-            "method": "bayes_opt GP + expected improvement (xi = 0.01), seeded random start",
-            "evaluations_per_law": evaluations,
-            "seed": seed,
-            "lookahead": lookahead,
-            "objective": "mean over training runs of cross-track RMSE (t = 0 to path end), m",
-            "speeds_mps": [float(u) for u in speeds_mps],
-            "currents": currents,
-            "training_runs": [c.name for c in cases],
-            "runtime_s": round(runtime, 1),
-        }
-        write_defaults(Path(out), results, meta)
     return results
 
 
@@ -355,6 +380,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma-separated training speeds (m/s)")
     ap.add_argument("--no-currents", action="store_true", help="train in still water only")
     ap.add_argument("--workers", type=int, default=2, help="threads running training paths")
+    ap.add_argument("--update", action="store_true",
+                    help="keep the laws of --out that this run does not tune")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     laws = [s.strip() for s in args.laws.split(",") if s.strip()]
@@ -369,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--speeds = {args.speeds!r}: expected speeds > 0 m/s")
     t0 = time.perf_counter()
     results = run_procedure(args.evaluations, args.out, args.seed, args.paths, laws, args.lookahead,
-                            args.workers, not args.quiet, speeds, not args.no_currents)
+                            args.workers, not args.quiet, speeds, not args.no_currents, args.update)
     for law, r in results.items():
         vals = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.values.items())
         print(f"{law:7s} objective {r.objective_m:8.3f} m  ({r.evaluations} evaluations, "
