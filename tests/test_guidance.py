@@ -16,7 +16,7 @@ from usv_salvage.guidance import (
 )
 from usv_salvage.guidance import kernels as K
 from usv_salvage.guidance.closed_loop import L_CTE, run_closed_loop
-from usv_salvage.guidance.defaults import shipped_defaults
+from usv_salvage.guidance.defaults import law_defaults, shipped_defaults
 from usv_salvage.guidance.laws import readonly_table
 from usv_salvage.params import PAPER_SIM, TABLE1_GAINS
 from usv_salvage.paths import DubinsPath, LinePath
@@ -227,7 +227,7 @@ def test_shipped_defaults_build_every_law_with_paper_values():
     for name in LAW_NAMES:
         g = law(name)
         assert g.name == name
-        for key, value in data[name].items():
+        for key, value in law_defaults(name, data).items():
             assert getattr(g.params, key) == pytest.approx(value)
     assert law("plos").params.beta_max_rad == pytest.approx(math.radians(15.0))
     assert law("plos").params.step_s == 0.1
