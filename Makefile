@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/reproduce
 
-.PHONY: demo test lint venv .venv clean bench
+.PHONY: demo test lint venv .venv clean bench heldout fair-tuning stability
 
 # `make .venv` (or `make venv`) only sets up the virtual environment.
 .venv venv: $(STAMP)
@@ -25,6 +25,17 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/usv-salvage bench
+
+# Guidance beyond the paper (README, Guidance): the held-out comparison of the six laws (~30 min
+# on one core), the fair tuning of every law's free parameters, the linearised loop's eigenvalues.
+heldout: $(STAMP)
+	$(BIN)/usv-salvage heldout --out out/heldout --workers 1
+
+fair-tuning: $(STAMP)
+	$(BIN)/python -m usv_salvage.guidance.fairness --out out/fair/guidance_defaults.toml --workers 1
+
+stability: $(STAMP)
+	$(BIN)/python -m usv_salvage.guidance.stability
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests

@@ -41,3 +41,10 @@ def test_console_script_reproduce_subset(tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert "controller-1ms.png" in report and "| claim |" in report
     assert (tmp_path / "controller-1ms.png").exists()
+
+
+def test_heldout_bad_input_names_the_field(tmp_path, capsys):
+    assert main(["heldout", "--paths", "0", "--out", str(tmp_path)]) == 2
+    assert "--paths" in capsys.readouterr().err
+    assert main(["heldout", "--laws", "lso", "--out", str(tmp_path)]) == 2
+    assert "lso" in capsys.readouterr().err

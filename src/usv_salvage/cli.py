@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "usv_salvage.cli_commands.tune",
     "usv_salvage.cli_commands.bench",
     "usv_salvage.cli_commands.montecarlo",
+    "usv_salvage.cli_commands.heldout",
 )
 
 

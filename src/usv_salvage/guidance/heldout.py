@@ -1,6 +1,6 @@
 """Held-out comparison of the guidance laws on paths none of them was tuned or designed on.
 
-    python -m usv_salvage.guidance.heldout --out DIR [--paths N] [--seed S] [--workers W]
+    usv-salvage heldout --out DIR [--paths N] [--seed S] [--defaults FILE] [--workers W]
     make heldout
 
 Cases (`heldout_cases`, seeded; the fair tuning's training paths are cubic polynomials through
@@ -20,16 +20,14 @@ compiled closed loop (guidance.closed_loop). Each law runs with the shipped defa
 `--defaults FILE`). Statistics as everywhere (guidance.metrics): t = 0 until the closest point
 reaches the path end.
 
-Writes DIR/heldout.csv (one row per case and law), DIR/summary.json (wins, ratios, per-group
-means), DIR/heldout.png (unless --no-plot).
+The command (cli_commands.heldout) writes DIR/heldout.csv (one row per case and law),
+DIR/summary.json (wins, ratios, per-group means), DIR/table.md (the README's table) and
+DIR/heldout.png (unless --no-plot).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -235,53 +233,3 @@ def format_table(summary: dict[str, Any], laws: Sequence[str]) -> str:
         lines.append(f"| {group} | " + " | ".join(cells) + " |")
     lines.append("| lowest RMSE (cases) | " + " | ".join(str(summary["wins"][law]) for law in laws) + " |")
     return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> int:
-    from usv_salvage.guidance import LAW_NAMES, check_law_name
-    from usv_salvage.guidance.defaults import read_defaults_file
-    from usv_salvage.progress import progress_bar
-
-    ap = argparse.ArgumentParser(prog="python -m usv_salvage.guidance.heldout",
-                                 description=__doc__.split("\n")[0])
-    ap.add_argument("--out", type=Path, default=Path("out/heldout"))
-    ap.add_argument("--paths", type=int, default=DEFAULT_PATHS_PER_FAMILY, help="paths per family")
-    ap.add_argument("--seed", type=int, default=DEFAULT_SEED)
-    ap.add_argument("--laws", default=",".join(LAW_NAMES))
-    ap.add_argument("--defaults", type=Path, default=None, help="guidance defaults file")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--no-plot", action="store_true")
-    ap.add_argument("--quiet", action="store_true")
-    args = ap.parse_args(argv)
-    if args.paths < 1:
-        ap.error(f"--paths = {args.paths}: expected >= 1")
-    laws = [check_law_name(s.strip(), "--laws") for s in args.laws.split(",") if s.strip()]
-    defaults = read_defaults_file(args.defaults) if args.defaults is not None else None
-    cases = heldout_cases(args.paths, args.seed)
-    t0 = time.perf_counter()
-    with progress_bar(len(cases) * len(laws), "held-out", disable=args.quiet) as bar:
-        rows = run_heldout(laws, cases, defaults, args.workers, progress=bar.callback)
-    summary = summarise(rows, laws)
-    summary["command"] = " ".join(["--paths", str(args.paths), "--seed", str(args.seed)]
-                                  + (["--defaults", str(args.defaults)] if args.defaults else []))
-    summary["runtime_s"] = round(time.perf_counter() - t0, 1)
-    write_csv(args.out / "heldout.csv", rows)
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    if not args.no_plot:
-        from usv_salvage.plots.common import save
-        from usv_salvage.plots.heldout import plot_heldout
-
-        save(plot_heldout(rows, laws), args.out / "heldout.png")
-    print(format_table(summary, laws))
-    if OURS in laws:
-        print(f"{OURS}: lowest RMSE in {summary['wins'][OURS]} of {summary['cases']} cases "
-              f"({100 * summary['ours_lowest_fraction']:.1f}%), RMSE / best other law: median "
-              f"{summary['ours_ratio_median']:.3f}, max {summary['ours_ratio_max']:.3f}")
-    print("every run reached the path end" if summary["all_reached_end"] else
-          f"runs not reaching the end: {', '.join(summary['not_reaching_end'])}")
-    print(f"wrote {args.out}/heldout.csv, summary.json ({summary['runtime_s']} s)")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
