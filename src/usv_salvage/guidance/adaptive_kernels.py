@@ -2,22 +2,24 @@
 
 One mechanism: the desired heading is
 
-    psi_d = gamma_c - atan(y_e / Delta(U)) + beta
+    psi_d = gamma_c - atan(y_e / Delta(U)) + beta_ff(U, kappa) + beta
 
 everywhere (straight stretches, curves, the approach from far off the path), and beta is the
 drift offset that minimises the cross-track error predicted over the horizon by running the
 closed loop -- this formula, ``controller.controller_step``, ``model.actuate_propeller``,
 ``model.advance_components`` -- from the measured state, in the water the law has estimated.
 Everything the paper fixed by hand is read off the boat's own model at the desired speed U, from
-a table the Python wrapper builds once per (vessel, gains) (``guidance.adaptive``):
+a table built once per (vessel, gains) (``guidance.design``):
 
-- Delta(U): the lookahead that makes the LOS core (beta = 0) best damped: the smallest spectral
-  abscissa of its linearised closed loop's lateral modes (``guidance.linearise``); the
-  prediction then starts from a loop that is stable on its own, so a finite horizon sees its
-  outcome.
-- the horizon: the time constant of that core's slowest lateral mode.
+- Delta(U): the lookahead whose linearised LOS core (beta = 0; ``guidance.linearise``) leaves the
+  least integrated squared cross-track error after an offset; the prediction then starts from a
+  loop that is stable on its own, so a finite horizon sees its outcome, and the core's
+  cost-to-go is the terminal cost of the prediction.
+- the horizon: a fraction (``horizon_fraction``) of that core's recovery time.
 - the drift bound: the sideslip of the tightest steady turn the boat can make at U, widened by
   the crab angle the estimated current needs.
+- beta_ff(U, kappa): the steady sideslip of the boat on a circle of the path's curvature at U,
+  added as a feed-forward (beta corrects what it misses).
 - the change of beta per period: at most what the boat's heading can follow (the yaw rate of
   that tightest turn times the period).
 
