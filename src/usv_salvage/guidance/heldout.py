@@ -44,7 +44,7 @@ from usv_salvage.paths import CubicPath, DubinsPath, StraightArcPath
 from usv_salvage.paths import Path as GeoPath
 from usv_salvage.types import VesselState
 
-DEFAULT_SEED = 20260501  # the reported campaign; development looked only at seed 20260412
+DEFAULT_SEED = 20260501  # the reported campaign (development used another seed: docs/decisions.md)
 DEFAULT_PATHS_PER_FAMILY = 4
 FAMILIES = ("spline", "dubins", "arc")
 SPEEDS_MPS = (2.0, 5.0)

@@ -213,17 +213,8 @@ class PlosParams(CommonParams):
     bound the beta search; exact_projection = windowed search at every prediction step instead
     of Newton tracking (same costs to ~1e-8, 2x slower on cubic paths).
 
-    Decisions (measured on path-interpolated / path-dubins, Delta = 13 m, RMSE in m):
-    - N_p: a free parameter, chosen by the fair-tuning procedure in [10, 150] (1-15 s; the cap is
-      the control-cycle budget). It picks the cap, 150 (15 s, half the sway time constant).
-      Effect: N_p = 10 / 50 / 100 / 150 / 300 -> 59.6 / 66.2 / 59.8 / 55.2 / 53.1 (interpolated),
-      13.1 / 4.5 / 1.24 / 1.22 / 1.75 (Dubins).
-    - error norm: squared (eq. 17's norm read as the 2-norm; smooth for the search). The 1-norm
-      gives 54.9 / 1.21 against 55.2 / 1.22: no material difference.
-    - prediction sub-step: RK4, 2 sub-steps of 0.05 s. Predicted costs agree with 5 sub-steps of
-      0.02 s (the plant's) to 1e-7 relative; 1 sub-step (0.1 s) to 1e-5 but with lambda h = 2.2 for
-      the yaw mode at 5 m/s it is close to RK4's stability limit (2.79); forward Euler at 0.1 s
-      (the paper's eq. 16) is unstable (|1 + h lambda| = 1.2).
+    The choices of N_p, the norm and the prediction sub-steps, and what they were measured
+    against, are in docs/decisions.md (Guidance: PLOS settings the paper leaves open).
     """
 
     _where: ClassVar[str] = "guidance.plos"
