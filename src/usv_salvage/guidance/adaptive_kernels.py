@@ -52,13 +52,10 @@ from usv_salvage.guidance.kernels import (
     GS_AUX2,
     GS_BETA,
     GS_CS0,
-    GS_HINT,
-    GS_HINT_GAM,
-    GS_HINT_X,
-    GS_HINT_Y,
     GS_LAW0,
     GS_LOOKAHEAD,
     N_GP_COMMON,
+    follow_hinted,
     guidance_kernel,
     njit,
     segment_is_curved,
@@ -278,15 +275,7 @@ def plos_adaptive_step(gstate, gparams, table, ctx, x, y, psi, u, v, r, dt):
     gstate[GS_PA_PREV_V] = v
     gstate[GS_PA_PREV_R] = r
     gstate[GS_PA_PREV_VALID] = 1.0
-    s, xc, yc, gam, kap, ye = path_follow(table, x, y, gstate[GS_HINT], gstate[GS_HINT_X],
-                                          gstate[GS_HINT_Y], gstate[GS_HINT_GAM], gparams[GP_WINDOW])
-    gstate[GS_HINT] = s
-    gstate[GS_HINT_X] = xc
-    gstate[GS_HINT_Y] = yc
-    gstate[GS_HINT_GAM] = gam
-    total = path_length(table)
-    if s >= total - 1e-9 * max(1.0, total):
-        kap = 0.0  # past the end the held tangent is a straight line (guidance.kernels)
+    s, xc, yc, gam, kap, ye = follow_hinted(gstate, gparams, table, x, y)
     delta = design_value(gparams, PA_LOOKAHEAD, u_d)
     t_h = gparams[GP_PA_HORIZON_SCALE] * design_value(gparams, PA_TIME_CONSTANT, u_d)
     n_p = max(1, int(t_h / gparams[GP_PA_TSTEP] + 0.5))

@@ -142,17 +142,24 @@ def held_curvature(table, s, kap):
 
 
 @njit
-def project_hinted(gstate, gparams, table, x, y):
+def follow_hinted(gstate, gparams, table, x, y):
     """The followed closest point (paths.kernels.path_follow: from the path start on the first
     call, then continuously along the path); stores it as the next call's hint.
-    Returns (s_m, tangent_rad, curvature_1pm, cross_track_m)."""
+    Returns (s_m, x_m, y_m, tangent_rad, curvature_1pm held at 0 past the end, cross_track_m)."""
     s, xc, yc, gam, kap, ye = path_follow(table, x, y, gstate[GS_HINT], gstate[GS_HINT_X],
                                           gstate[GS_HINT_Y], gstate[GS_HINT_GAM], gparams[GP_WINDOW])
     gstate[GS_HINT] = s
     gstate[GS_HINT_X] = xc
     gstate[GS_HINT_Y] = yc
     gstate[GS_HINT_GAM] = gam
-    return s, gam, held_curvature(table, s, kap), ye
+    return s, xc, yc, gam, held_curvature(table, s, kap), ye
+
+
+@njit
+def project_hinted(gstate, gparams, table, x, y):
+    """follow_hinted without the closest point: (s_m, tangent_rad, curvature_1pm, cross_track_m)."""
+    s, _xc, _yc, gam, kap, ye = follow_hinted(gstate, gparams, table, x, y)
+    return s, gam, kap, ye
 
 
 @njit

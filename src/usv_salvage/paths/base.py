@@ -161,17 +161,7 @@ class Path(ABC):
             hint = float(s_hint_m)
         if not (window_m >= 0.0):
             raise PathError(f"project: argument 'window_m' = {window_m!r}: expected >= 0")
-        s, xc, yc, g, kap, ye = k.path_project(self._table, float(x_m), float(y_m), hint, float(window_m))
-        total = self.length_m
-        return Projection(
-            s_m=float(s),
-            x_m=float(xc),
-            y_m=float(yc),
-            tangent_rad=float(g),
-            curvature_1pm=float(kap),
-            cross_track_m=float(ye),
-            at_end=bool(s >= total - 1e-9 * max(1.0, total)),
-        )
+        return self._projection(k.path_project(self._table, float(x_m), float(y_m), hint, float(window_m)))
 
     def follow(
         self,
@@ -194,7 +184,10 @@ class Path(ABC):
             prev = (-1.0, 0.0, 0.0, 0.0)
         else:
             prev = (previous.s_m, previous.x_m, previous.y_m, previous.tangent_rad)
-        s, xc, yc, g, kap, ye = k.path_follow(self._table, float(x_m), float(y_m), *prev, float(window_m))
+        return self._projection(k.path_follow(self._table, float(x_m), float(y_m), *prev, float(window_m)))
+
+    def _projection(self, result: tuple[float, float, float, float, float, float]) -> Projection:
+        s, xc, yc, g, kap, ye = result
         total = self.length_m
         return Projection(
             s_m=float(s),
