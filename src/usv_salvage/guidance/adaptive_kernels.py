@@ -60,9 +60,10 @@ from usv_salvage.guidance.kernels import (
     njit,
     segment_is_curved,
 )
+from usv_salvage.guidance.plos_kernels import track_projection
 from usv_salvage.model import actuate_propeller, advance_components
 from usv_salvage.params import N_VESSEL_SLOTS
-from usv_salvage.paths.kernels import path_eval, path_follow, path_length
+from usv_salvage.paths.kernels import path_length
 
 # --- gparams ---------------------------------------------------------------------------------
 GP_PA_TSTEP = N_GP_COMMON       # prediction step [s]
@@ -141,26 +142,6 @@ def adaptive_heading(gparams, speed, gam, kap, ye, delta, beta):
 
 
 @njit
-def follow_step(table, x, y, s, xc, yc, gam, kap, window):
-    """The followed closest point after a small move (one prediction step): one Newton step of
-    the closest-point condition from the previous point, re-evaluated on the path; near the
-    centre of curvature or for a large move, the followed search ``path_follow``."""
-    dx = x - xc
-    dy = y - yc
-    c = math.cos(gam)
-    sn = math.sin(gam)
-    along = dx * c + dy * sn
-    denom = 1.0 - kap * (-dx * sn + dy * c)
-    if denom < 0.5 or abs(along) > 0.25 * window:
-        return path_follow(table, x, y, s, xc, yc, gam, window)
-    total = path_length(table)
-    s_new = min(max(s + along / denom, 0.0), total)
-    xc, yc, gam, kap = path_eval(table, s_new)
-    ye = -(x - xc) * math.sin(gam) + (y - yc) * math.cos(gam)
-    return s_new, xc, yc, gam, kap, ye
-
-
-@njit
 def adaptive_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r,
                           s0, xc0, yc0, gam0, kap0, ye0, delta, n_p, cur_x, cur_y):
     """Mean predicted y_e^2 over n_p steps of the closed loop holding `beta`; +inf if the
@@ -194,7 +175,7 @@ def adaptive_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r,
         x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, cur_x, cur_y, h, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
             return math.inf
-        s_i, xc, yc, gam, kap, ye = follow_step(table, x, y, s_i, xc, yc, gam, kap, window)
+        s_i, xc, yc, gam, kap, ye = track_projection(table, x, y, s_i, xc, yc, gam, kap, window, True)
         if s_i >= total:
             kap = 0.0
         cost += ye * ye

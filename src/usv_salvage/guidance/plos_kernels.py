@@ -71,7 +71,7 @@ from usv_salvage.guidance.kernels import (
 )
 from usv_salvage.model import actuate_propeller, advance_components
 from usv_salvage.params import N_VESSEL_SLOTS
-from usv_salvage.paths.kernels import path_eval, path_length, path_project
+from usv_salvage.paths.kernels import path_eval, path_follow, path_length, path_project
 
 _GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
 _SQRT_EPS = math.sqrt(2.220446049250313e-16)
@@ -87,7 +87,7 @@ def plos_heading(gam, kap, ye, delta, beta, curved):
 
 
 @njit
-def track_projection(table, x, y, s, xc, yc, gam, kap, window):
+def track_projection(table, x, y, s, xc, yc, gam, kap, window, follow):
     """Closest point near the previous one (s, xc, yc, gam, kap): one Newton step of the
     closest-point condition (p - c(s)) . t(s) = 0, then the path evaluated there.
 
@@ -95,7 +95,8 @@ def track_projection(table, x, y, s, xc, yc, gam, kap, window):
     O(kappa ds^2) (about 1e-4 m on these paths) and is re-linearised at every step, so errors do
     not accumulate; it costs one path_eval instead of a windowed search (a third of the
     prediction step on cubic paths). Far from the path's centre of curvature only: otherwise,
-    or for a large jump, it falls back to the windowed search path_project."""
+    or for a large jump, it falls back to a search: the followed one (path_follow) when
+    `follow`, else the windowed path_project (PLOS as published)."""
     dx = x - xc
     dy = y - yc
     c = math.cos(gam)
@@ -103,6 +104,8 @@ def track_projection(table, x, y, s, xc, yc, gam, kap, window):
     along = dx * c + dy * sn
     denom = 1.0 - kap * (-dx * sn + dy * c)
     if denom < 0.5 or abs(along) > 0.25 * window:
+        if follow:
+            return path_follow(table, x, y, s, xc, yc, gam, window)
         return path_project(table, x, y, s, window)
     total = path_length(table)
     s_new = min(max(s + along / denom, 0.0), total)
@@ -153,7 +156,7 @@ def plos_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r, s0,
         if exact:
             s_i, xc, yc, gam, kap, ye = path_project(table, x, y, s_i, window)
         else:
-            s_i, xc, yc, gam, kap, ye = track_projection(table, x, y, s_i, xc, yc, gam, kap, window)
+            s_i, xc, yc, gam, kap, ye = track_projection(table, x, y, s_i, xc, yc, gam, kap, window, False)
         kap = held_curvature(table, s_i, kap)
         cost += ye * ye if squared else abs(ye)
     return cost / n_p
