@@ -39,9 +39,7 @@ from __future__ import annotations
 import math
 
 from usv_salvage.angles import wrap_angle
-from usv_salvage.controller import N_CONTROLLER_STATE, controller_step
 from usv_salvage.guidance.kernels import (
-    CTX_CS0,
     CTX_CUR_X,
     CTX_CUR_Y,
     CTX_N_LEFT,
@@ -51,7 +49,6 @@ from usv_salvage.guidance.kernels import (
     GS_AUX,
     GS_AUX2,
     GS_BETA,
-    GS_CS0,
     GS_LAW0,
     GS_LOOKAHEAD,
     N_GP_COMMON,
@@ -60,8 +57,8 @@ from usv_salvage.guidance.kernels import (
     njit,
     segment_is_curved,
 )
-from usv_salvage.guidance.plos_kernels import track_projection
-from usv_salvage.model import actuate_propeller, advance_components
+from usv_salvage.guidance.plos_kernels import controller_state_from_ctx, predict_step, track_projection
+from usv_salvage.model import advance_components
 from usv_salvage.params import N_VESSEL_SLOTS
 from usv_salvage.paths.kernels import path_length
 
@@ -151,9 +148,7 @@ def adaptive_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r,
     window = gparams[GP_WINDOW]
     p = gparams[GP_PA_P0:GP_PA_P0 + N_VESSEL_SLOTS]
     g = gparams[GP_PA_G0:GP_PA_G0 + 6]
-    cs = gstate[GS_CS0:GS_CS0 + N_CONTROLLER_STATE]
-    for j in range(N_CONTROLLER_STATE):
-        cs[j] = ctx[CTX_CS0 + j]
+    cs = controller_state_from_ctx(gstate, ctx)
     n_l = ctx[CTX_N_LEFT]
     n_r = ctx[CTX_N_RIGHT]
     u_d = ctx[CTX_U_D]
@@ -169,10 +164,8 @@ def adaptive_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r,
         if s_i >= total:
             break  # the cost is the error along the path: nothing counts beyond its end
         psi_d = adaptive_heading(gparams, u_d, gam, kap, ye, delta, beta)
-        cmd_l, cmd_r, _e_u, _e_psi, _sat = controller_step(cs, g, p, u_d, psi_d, u, psi, h)
-        n_l = actuate_propeller(cmd_l, n_l, p, h)
-        n_r = actuate_propeller(cmd_r, n_r, p, h)
-        x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, cur_x, cur_y, h, n_sub)
+        x, y, psi, u, v, r, n_l, n_r = predict_step(cs, g, p, u_d, psi_d, x, y, psi, u, v, r, n_l, n_r,
+                                                    cur_x, cur_y, h, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
             return math.inf
         s_i, xc, yc, gam, kap, ye = track_projection(table, x, y, s_i, xc, yc, gam, kap, window, True)

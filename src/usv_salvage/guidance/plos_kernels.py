@@ -115,6 +115,27 @@ def track_projection(table, x, y, s, xc, yc, gam, kap, window, follow):
 
 
 @njit
+def controller_state_from_ctx(gstate, ctx):
+    """The controller's state at the start of a prediction: the loop's (ctx), copied into the
+    law's scratch slots (the prediction must not touch the real controller)."""
+    cs = gstate[GS_CS0:GS_CS0 + N_CONTROLLER_STATE]
+    for j in range(N_CONTROLLER_STATE):
+        cs[j] = ctx[CTX_CS0 + j]
+    return cs
+
+
+@njit
+def predict_step(cs, g, p, u_d, psi_d, x, y, psi, u, v, r, n_l, n_r, cur_x, cur_y, h, n_sub):
+    """One step h of the predicted closed loop: controller, both actuators, vessel (the
+    simulator's kernels). Returns (x, y, psi, u, v, r, n_l, n_r)."""
+    cmd_l, cmd_r, _e_u, _e_psi, _sat = controller_step(cs, g, p, u_d, psi_d, u, psi, h)
+    n_l = actuate_propeller(cmd_l, n_l, p, h)
+    n_r = actuate_propeller(cmd_r, n_r, p, h)
+    x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, cur_x, cur_y, h, n_sub)
+    return x, y, psi, u, v, r, n_l, n_r
+
+
+@njit
 def plos_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r, s0, gam0, kap0, ye0):
     """Predicted cross-track cost of holding drift angle `beta` for N_p steps (eq. 17).
 
@@ -130,9 +151,7 @@ def plos_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r, s0,
     exact = gparams[GP_PLOS_EXACT_PROJECTION] > 0.5
     p = gparams[GP_PLOS_P0:GP_PLOS_P0 + N_VESSEL_SLOTS]
     g = gparams[GP_PLOS_G0:GP_PLOS_G0 + 6]
-    cs = gstate[GS_CS0:GS_CS0 + N_CONTROLLER_STATE]
-    for j in range(N_CONTROLLER_STATE):
-        cs[j] = ctx[CTX_CS0 + j]
+    cs = controller_state_from_ctx(gstate, ctx)
     n_l = ctx[CTX_N_LEFT]
     n_r = ctx[CTX_N_RIGHT]
     u_d = ctx[CTX_U_D]
@@ -147,10 +166,8 @@ def plos_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r, s0,
     cost = 0.0
     for _ in range(n_p):
         psi_d = plos_heading(gam, kap, ye, delta, beta, segment_is_curved(gparams, ctx, kap))
-        cmd_l, cmd_r, _e_u, _e_psi, _sat = controller_step(cs, g, p, u_d, psi_d, u, psi, h)
-        n_l = actuate_propeller(cmd_l, n_l, p, h)
-        n_r = actuate_propeller(cmd_r, n_r, p, h)
-        x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, cur_x, cur_y, h, n_sub)
+        x, y, psi, u, v, r, n_l, n_r = predict_step(cs, g, p, u_d, psi_d, x, y, psi, u, v, r, n_l, n_r,
+                                                    cur_x, cur_y, h, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
             return math.inf
         if exact:
