@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/reproduce
 
-.PHONY: demo test lint venv .venv clean bench fuzz mustshow
+.PHONY: demo test lint venv .venv clean bench fuzz mustshow heldout fair-tuning stability
 
 # `make .venv` (or `make venv`) only sets up the virtual environment.
 .venv venv: $(STAMP)
@@ -36,6 +36,16 @@ fuzz: $(STAMP)
 # randomised missions on each plant with the onboarded boat (about an hour on 2 cores).
 mustshow: $(STAMP)
 	PYTHONPATH=tests $(BIN)/python -m plants.mustshow --out out/mustshow
+# Guidance beyond the paper (README, Guidance): the held-out comparison of the six laws (~30 min
+# on one core), the fair tuning of every law's free parameters, the linearised loop's eigenvalues.
+heldout: $(STAMP)
+	$(BIN)/usv-salvage heldout --out out/heldout --workers 1
+
+fair-tuning: $(STAMP)
+	$(BIN)/python -m usv_salvage.guidance.fairness --out out/fair/guidance_defaults.toml --workers 1
+
+stability: $(STAMP)
+	$(BIN)/python -m usv_salvage.guidance.stability
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests scripts

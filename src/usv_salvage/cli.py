@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "usv_salvage.cli_commands.montecarlo",
     "usv_salvage.cli_commands.identify",
     "usv_salvage.cli_commands.onwater",
+    "usv_salvage.cli_commands.heldout",
 )
 
 

@@ -60,6 +60,8 @@ from usv_salvage.guidance.kernels import (
     GS_BETA,
     GS_CS0,
     GS_HINT,
+    GS_HINT_GAM,
+    GS_HINT_X,
     GS_LOOKAHEAD,
     guidance_kernel,
     held_curvature,
@@ -69,7 +71,7 @@ from usv_salvage.guidance.kernels import (
 )
 from usv_salvage.model import actuate_propeller, advance_components
 from usv_salvage.params import N_VESSEL_SLOTS
-from usv_salvage.paths.kernels import path_eval, path_length, path_project
+from usv_salvage.paths.kernels import path_eval, path_follow, path_length, path_project
 
 _GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
 _SQRT_EPS = math.sqrt(2.220446049250313e-16)
@@ -85,7 +87,7 @@ def plos_heading(gam, kap, ye, delta, beta, curved):
 
 
 @njit
-def track_projection(table, x, y, s, xc, yc, gam, kap, window):
+def track_projection(table, x, y, s, xc, yc, gam, kap, window, follow):
     """Closest point near the previous one (s, xc, yc, gam, kap): one Newton step of the
     closest-point condition (p - c(s)) . t(s) = 0, then the path evaluated there.
 
@@ -93,7 +95,8 @@ def track_projection(table, x, y, s, xc, yc, gam, kap, window):
     O(kappa ds^2) (about 1e-4 m on these paths) and is re-linearised at every step, so errors do
     not accumulate; it costs one path_eval instead of a windowed search (a third of the
     prediction step on cubic paths). Far from the path's centre of curvature only: otherwise,
-    or for a large jump, it falls back to the windowed search path_project."""
+    or for a large jump, it falls back to a search: the followed one (path_follow) when
+    `follow`, else the windowed path_project (PLOS as published)."""
     dx = x - xc
     dy = y - yc
     c = math.cos(gam)
@@ -101,12 +104,35 @@ def track_projection(table, x, y, s, xc, yc, gam, kap, window):
     along = dx * c + dy * sn
     denom = 1.0 - kap * (-dx * sn + dy * c)
     if denom < 0.5 or abs(along) > 0.25 * window:
+        if follow:
+            return path_follow(table, x, y, s, xc, yc, gam, window)
         return path_project(table, x, y, s, window)
     total = path_length(table)
     s_new = min(max(s + along / denom, 0.0), total)
     xc, yc, gam, kap = path_eval(table, s_new)
     ye = -(x - xc) * math.sin(gam) + (y - yc) * math.cos(gam)
     return s_new, xc, yc, gam, kap, ye
+
+
+@njit
+def controller_state_from_ctx(gstate, ctx):
+    """The controller's state at the start of a prediction: the loop's (ctx), copied into the
+    law's scratch slots (the prediction must not touch the real controller)."""
+    cs = gstate[GS_CS0:GS_CS0 + N_CONTROLLER_STATE]
+    for j in range(N_CONTROLLER_STATE):
+        cs[j] = ctx[CTX_CS0 + j]
+    return cs
+
+
+@njit
+def predict_step(cs, g, p, u_d, psi_d, x, y, psi, u, v, r, n_l, n_r, cur_x, cur_y, h, n_sub):
+    """One step h of the predicted closed loop: controller, both actuators, vessel (the
+    simulator's kernels). Returns (x, y, psi, u, v, r, n_l, n_r)."""
+    cmd_l, cmd_r, _e_u, _e_psi, _sat = controller_step(cs, g, p, u_d, psi_d, u, psi, h)
+    n_l = actuate_propeller(cmd_l, n_l, p, h)
+    n_r = actuate_propeller(cmd_r, n_r, p, h)
+    x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, cur_x, cur_y, h, n_sub)
+    return x, y, psi, u, v, r, n_l, n_r
 
 
 @njit
@@ -125,9 +151,7 @@ def plos_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r, s0,
     exact = gparams[GP_PLOS_EXACT_PROJECTION] > 0.5
     p = gparams[GP_PLOS_P0:GP_PLOS_P0 + N_VESSEL_SLOTS]
     g = gparams[GP_PLOS_G0:GP_PLOS_G0 + 6]
-    cs = gstate[GS_CS0:GS_CS0 + N_CONTROLLER_STATE]
-    for j in range(N_CONTROLLER_STATE):
-        cs[j] = ctx[CTX_CS0 + j]
+    cs = controller_state_from_ctx(gstate, ctx)
     n_l = ctx[CTX_N_LEFT]
     n_r = ctx[CTX_N_RIGHT]
     u_d = ctx[CTX_U_D]
@@ -142,16 +166,14 @@ def plos_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r, s0,
     cost = 0.0
     for _ in range(n_p):
         psi_d = plos_heading(gam, kap, ye, delta, beta, segment_is_curved(gparams, ctx, kap))
-        cmd_l, cmd_r, _e_u, _e_psi, _sat = controller_step(cs, g, p, u_d, psi_d, u, psi, h)
-        n_l = actuate_propeller(cmd_l, n_l, p, h)
-        n_r = actuate_propeller(cmd_r, n_r, p, h)
-        x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, cur_x, cur_y, h, n_sub)
+        x, y, psi, u, v, r, n_l, n_r = predict_step(cs, g, p, u_d, psi_d, x, y, psi, u, v, r, n_l, n_r,
+                                                    cur_x, cur_y, h, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
             return math.inf
         if exact:
             s_i, xc, yc, gam, kap, ye = path_project(table, x, y, s_i, window)
         else:
-            s_i, xc, yc, gam, kap, ye = track_projection(table, x, y, s_i, xc, yc, gam, kap, window)
+            s_i, xc, yc, gam, kap, ye = track_projection(table, x, y, s_i, xc, yc, gam, kap, window, False)
         kap = held_curvature(table, s_i, kap)
         cost += ye * ye if squared else abs(ye)
     return cost / n_p
@@ -246,9 +268,11 @@ def plos_search(gstate, gparams, table, ctx, x, y, psi, u, v, r, s0, gam0, kap0,
 def plos_cost_grid(gstate, gparams, table, ctx, x, y, psi, u, v, r, betas, out):
     """Cost of every candidate in `betas` (reference for tests and figures); writes `out`.
     Leaves gstate's hint untouched (projects once from it)."""
-    hint = gstate[GS_HINT]
+    saved = gstate[GS_HINT:GS_HINT + 1].copy()
+    saved_point = gstate[GS_HINT_X:GS_HINT_GAM + 1].copy()
     s0, gam0, kap0, ye0 = project_hinted(gstate, gparams, table, x, y)
-    gstate[GS_HINT] = hint
+    gstate[GS_HINT] = saved[0]
+    gstate[GS_HINT_X:GS_HINT_GAM + 1] = saved_point
     for j in range(betas.shape[0]):
         out[j] = plos_predict_cost(betas[j], gstate, gparams, table, ctx, x, y, psi, u, v, r,
                                    s0, gam0, kap0, ye0)

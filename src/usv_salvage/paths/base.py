@@ -161,7 +161,33 @@ class Path(ABC):
             hint = float(s_hint_m)
         if not (window_m >= 0.0):
             raise PathError(f"project: argument 'window_m' = {window_m!r}: expected >= 0")
-        s, xc, yc, g, kap, ye = k.path_project(self._table, float(x_m), float(y_m), hint, float(window_m))
+        return self._projection(k.path_project(self._table, float(x_m), float(y_m), hint, float(window_m)))
+
+    def follow(
+        self,
+        x_m: float,
+        y_m: float,
+        previous: Projection | None = None,
+        window_m: float = DEFAULT_PROJECTION_WINDOW_M,
+    ) -> Projection:
+        """The closest point of a path being FOLLOWED (what every guidance law uses): without
+        `previous`, the first local minimum of the distance along the path from its start; with
+        the previous call's result, the closest point reached continuously from it, never a jump
+        to another part of the path (a hairpin's other leg, a figure-eight's other loop, the end
+        of a closed loop). See :func:`usv_salvage.paths.kernels.path_follow`."""
+        for name, value in (("x_m", x_m), ("y_m", y_m)):
+            if not math.isfinite(value):
+                raise PathError(f"follow: argument '{name}' = {value!r}: expected a finite number")
+        if not (window_m >= 0.0):
+            raise PathError(f"follow: argument 'window_m' = {window_m!r}: expected >= 0")
+        if previous is None:
+            prev = (-1.0, 0.0, 0.0, 0.0)
+        else:
+            prev = (previous.s_m, previous.x_m, previous.y_m, previous.tangent_rad)
+        return self._projection(k.path_follow(self._table, float(x_m), float(y_m), *prev, float(window_m)))
+
+    def _projection(self, result: tuple[float, float, float, float, float, float]) -> Projection:
+        s, xc, yc, g, kap, ye = result
         total = self.length_m
         return Projection(
             s_m=float(s),
