@@ -72,7 +72,7 @@ def test_state_is_finite_and_reset_from_rest():
 def test_the_name_is_accepted_wherever_law_names_are(tmp_path):
     from usv_salvage.cli import build_parser
     from usv_salvage.experiments.paths import parse_laws
-    from usv_salvage.salvage import SalvageController, SalvageParams
+    from usv_salvage.salvage import PaperSalvageController, SalvageParams
     from usv_salvage.scenarios import load_scenario
 
     assert "plos-adaptive" in LAW_NAMES and check_law_name("plos-adaptive") == "plos-adaptive"
@@ -92,7 +92,7 @@ def test_the_name_is_accepted_wherever_law_names_are(tmp_path):
     (tmp_path / "bad.toml").write_text(text.replace("horizon_fraction", "horizon_fractoin"))
     with pytest.raises(ScenarioError, match="horizon_fractoin"):
         run_scenario(load_scenario(tmp_path / "bad.toml"))
-    ctl = SalvageController(PAPER_SIM, SalvageParams(), TABLE1_GAINS, "plos-adaptive")
+    ctl = PaperSalvageController(PAPER_SIM, SalvageParams(), TABLE1_GAINS, "plos-adaptive")
     assert ctl.rapid.law_name == "plos-adaptive"
     with pytest.raises(ParameterError, match="horizon_fraction"):
         make_guidance("plos-adaptive", PAPER_SIM, TABLE1_GAINS, horizon_fraction=0.0)
