@@ -75,12 +75,10 @@ from usv_salvage.salvage import keypoint as kp
 from usv_salvage.salvage.estimator import TargetEstimator
 from usv_salvage.salvage.inputs import (
     REJECT_CODES,
+    CheckedController,
     ControlClock,
     InputLimits,
     ObservationCheck,
-    check_bearing_frame,
-    check_navigation,
-    check_observation,
 )
 from usv_salvage.salvage.params import SalvageParams, check_against_vessel, max_thrust_accel_mps2
 from usv_salvage.salvage.rapid import RapidApproach
@@ -98,8 +96,9 @@ from usv_salvage.types import ControlOutput, PropellerCommand, VesselState
 __all__ = ["REJECT_CODES", "SalvageController"]
 
 
-class SalvageController:
-    """The STT algorithm (rapid approach, braking, terminal tracking, holding) as one object."""
+class SalvageController(CheckedController):
+    """The STT algorithm (rapid approach, braking, terminal tracking, holding) as one object;
+    `update` / `step` (input checks, reset on an internal failure) from `inputs.CheckedController`."""
 
     STOP = PropellerCommand(0.0, 0.0, False)
 
@@ -117,6 +116,7 @@ class SalvageController:
         self.guidance_overrides = dict(guidance_overrides or {})
         self.limits = InputLimits.for_controller(vessel, pr)
         self.clock = ControlClock.for_params(pr)
+        self._default_frame = pr.bearing_frame
         self._p = vessel.as_array()
         self.controller = HeadingSpeedController(vessel, gains)
         self.estimator = TargetEstimator(pr.estimator)
@@ -187,46 +187,7 @@ class SalvageController:
     def transitions(self) -> list[Transition]:
         return list(self.machine.transitions)
 
-    # --- the two entry points --------------------------------------------------------------------
-
-    def step(self, obs: Observation, dt_s: float) -> ControlOutput:
-        """ControlSystem interface: the Observation's bearing is global (simulator contract)."""
-        return self._step(obs.t_s, obs.vessel, obs.target_bearing_rad, obs.target_range_m,
-                          dt_s, "global")
-
-    def update(self, t_s: float, nav: Any, bearing_rad: float | None = None,
-               range_m: float | None = None, *, dt_s: float | None = None,
-               bearing_frame: str | None = None) -> ControlOutput:
-        """One control period for a real boat.
-
-        nav: anything with x_m, y_m, psi_rad, u_mps, v_mps, r_radps (VesselState, a dataclass, a
-        namedtuple); numbers may be any real type (float32 included). bearing/range: the target
-        as perception sees it, or None. dt_s defaults to the time since the previous call
-        (`nominal_dt_s` on the first call). Raises MeasurementError (and only that) for bad own
-        navigation or time; see the module docstring.
-        """
-        frame = (self.params.bearing_frame if bearing_frame is None
-                 else check_bearing_frame(bearing_frame))
-        return self._step(t_s, nav, bearing_rad, range_m, dt_s, frame)
-
-    # --- the control period --------------------------------------------------------------------
-
-    def _step(self, t_s: Any, nav_in: Any, bearing: Any, rng: Any, dt_s: Any, frame: str
-              ) -> ControlOutput:
-        """Validate everything first (salvage.inputs: raises MeasurementError, changes nothing
-        but the documented clock re-base), then compute the period, then commit the clock."""
-        tick = self.clock.tick(t_s, dt_s)
-        nav = check_navigation(nav_in, self.limits)
-        obs = check_observation(bearing, rng, self.limits, frame, nav.psi_rad)
-        try:
-            out = self._period(tick.t_s, tick.dt_s, nav, obs)
-        except Exception:
-            # Not an input error (those are caught above): a bug. Do not leave a half-updated
-            # controller behind; the next call starts afresh (WAITING, estimator empty).
-            self.reset()
-            raise
-        self.clock.commit(tick)
-        return out
+    # --- the control period (the entry points `update` and `step`: inputs.CheckedController) --
 
     def _period(self, t_s: float, dt_s: float, nav: VesselState, obs: ObservationCheck
                 ) -> ControlOutput:
@@ -329,10 +290,7 @@ class SalvageController:
             "water_speed_mps": water_speed,
             "target_outrunning": 1.0 if (has_estimate and cap > 0.0 and est.speed_mps > cap) else 0.0,
         })
-        out = ControlOutput(cmd, float(psi_d), float(u_d), phase.value, diag)
-        _check_finite_output(out, self.vessel.n_max_rps)
-        self.last_output = out
-        return out
+        return ControlOutput(cmd, float(psi_d), float(u_d), phase.value, diag)
 
     def _enter(self, phase: Phase, before: Phase, t_s: float, nav: VesselState,
                target_xy: tuple[float, float], target_v: tuple[float, float],
@@ -431,19 +389,3 @@ def _guidance_diagnostics(diag: Mapping[str, float]) -> dict[str, float]:
     if len(out) != len(diag):
         out["guidance_nonfinite"] = float(len(diag) - len(out))
     return out
-
-
-def _check_finite_output(out: ControlOutput, n_max_rps: float) -> None:
-    n_l, n_r = out.propellers.n_left_rps, out.propellers.n_right_rps
-    if not (abs(n_l) <= n_max_rps * (1.0 + 1e-12) and abs(n_r) <= n_max_rps * (1.0 + 1e-12)):
-        if math.isfinite(n_l) and math.isfinite(n_r):
-            raise RuntimeError(f"SalvageController produced a propeller command beyond n_max = "
-                               f"{n_max_rps}: {out.propellers}")
-    values = [out.propellers.n_left_rps, out.propellers.n_right_rps, out.psi_d_rad, out.u_d_mps]
-    values += out.diagnostics.values()
-    # A NaN or an infinity makes the sum non-finite (one C loop); only then look closer (a sum of
-    # finite values can overflow too).
-    if not math.isfinite(sum(values)) and not all(math.isfinite(v) for v in values):
-        bad = {k: v for k, v in out.diagnostics.items() if not math.isfinite(v)}
-        raise FloatingPointError(f"SalvageController produced a non-finite output: {out.propellers}, "
-                                 f"psi_d={out.psi_d_rad}, u_d={out.u_d_mps}, diagnostics {bad}")

@@ -1,8 +1,10 @@
 """Validation of what a real-boat salvage controller is given each control period.
 
-Pure checks and one small clock object, no STT logic: `SalvageController` calls them at its
-entry points before it changes any state, and any other controller taking the same inputs (a
-compiled one, say) can call them the same way:
+Pure checks, one small clock object and the entry points built on them (`CheckedController`),
+no STT logic. Both salvage controllers (`PaperSalvageController`, the published STT, and
+`PredictiveSalvageController`, the default) take their `update` / `step` from
+`CheckedController`, so they share one contract; a controller that cannot inherit can call the
+checks the same way:
 
     from usv_salvage.salvage.inputs import InputLimits, ControlClock, check_navigation, check_observation
 
@@ -46,7 +48,7 @@ from usv_salvage.errors import MeasurementError
 from usv_salvage.limits import ANGLE_LIMIT_RAD, TIME_LIMIT_S, StateLimits
 from usv_salvage.params import Vessel
 from usv_salvage.salvage.params import BEARING_FRAMES
-from usv_salvage.types import VesselState, real_value
+from usv_salvage.types import ControlOutput, VesselState, real_value
 
 NAV_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
 
@@ -70,7 +72,7 @@ class InputLimits:
 
     @classmethod
     def for_controller(cls, vessel: Vessel, params: Any) -> InputLimits:
-        """params: a `SalvageParams` (or anything with `max_range_m`)."""
+        """params: a `SalvageParams`, a `MissionSettings` (anything with `max_range_m`)."""
         return cls(StateLimits.for_vessel(vessel), float(params.max_range_m))
 
 
@@ -184,7 +186,7 @@ class ControlClock:
 
     @classmethod
     def for_params(cls, params: Any) -> ControlClock:
-        """params: a `SalvageParams` (min_dt_s, max_dt_s, nominal_dt_s)."""
+        """params: a `SalvageParams` or `MissionSettings` (min_dt_s, max_dt_s, nominal_dt_s)."""
         return cls(params.min_dt_s, params.max_dt_s, params.nominal_dt_s)
 
     def reset(self) -> None:
@@ -238,8 +240,87 @@ class ControlClock:
         self.offset_s = tick.offset_s
 
 
+def check_output(out: ControlOutput, n_max_rps: float, who: str) -> None:
+    """A controller's output must be finite with |n| <= n_max; anything else is a bug of the
+    controller (never of its input, which was checked before): RuntimeError / FloatingPointError."""
+    n_l, n_r = out.propellers.n_left_rps, out.propellers.n_right_rps
+    if not (abs(n_l) <= n_max_rps * (1.0 + 1e-12) and abs(n_r) <= n_max_rps * (1.0 + 1e-12)):
+        if math.isfinite(n_l) and math.isfinite(n_r):
+            raise RuntimeError(f"{who} produced a propeller command beyond n_max = "
+                               f"{n_max_rps}: {out.propellers}")
+    values = [n_l, n_r, out.psi_d_rad, out.u_d_mps]
+    values += out.diagnostics.values()
+    # A NaN or an infinity makes the sum non-finite (one C loop); only then look closer (a sum of
+    # finite values can overflow too).
+    if not math.isfinite(sum(values)) and not all(math.isfinite(v) for v in values):
+        bad = {k: v for k, v in out.diagnostics.items() if not math.isfinite(v)}
+        raise FloatingPointError(f"{who} produced a non-finite output: {out.propellers}, "
+                                 f"psi_d={out.psi_d_rad}, u_d={out.u_d_mps}, diagnostics {bad}")
+
+
+class CheckedController:
+    """The entry points of a salvage controller, with the contract above: `update` (a real
+    boat) and `step` (the simulator's `ControlSystem`) validate time, navigation and the
+    observation before any state changes, run the subclass's `_period`, check its output, and
+    only then commit the clock. An exception inside `_period` or a bad output is a bug, not an
+    input: the controller resets itself before it propagates, so the next good call works.
+
+    A subclass sets `vessel`, `limits` (InputLimits), `clock` (ControlClock) and
+    `_default_frame` (the configured bearing frame) and implements `reset()` (which must call
+    `self.clock.reset()`) and `_period(t_s, dt_s, nav, obs) -> ControlOutput`."""
+
+    vessel: Any
+    limits: InputLimits
+    clock: ControlClock
+    _default_frame: str
+
+    def step(self, obs: Any, dt_s: float) -> ControlOutput:
+        """ControlSystem interface: the Observation's bearing is global (simulator contract)."""
+        return self._step(obs.t_s, obs.vessel, obs.target_bearing_rad, obs.target_range_m,
+                          dt_s, "global")
+
+    def update(self, t_s: float, nav: Any, bearing_rad: float | None = None,
+               range_m: float | None = None, *, dt_s: float | None = None,
+               bearing_frame: str | None = None) -> ControlOutput:
+        """One control period for a real boat.
+
+        nav: anything with x_m, y_m, psi_rad, u_mps, v_mps, r_radps (VesselState, a dataclass, a
+        namedtuple); numbers may be any real type (float32 included). bearing/range: the target
+        as perception sees it, or None. dt_s defaults to the time since the previous call
+        (`nominal_dt_s` on the first call). Raises MeasurementError (and only that) for bad own
+        navigation or time (module docstring of `salvage.inputs`).
+        """
+        frame = self._default_frame if bearing_frame is None else check_bearing_frame(bearing_frame)
+        return self._step(t_s, nav, bearing_rad, range_m, dt_s, frame)
+
+    def _step(self, t_s: Any, nav_in: Any, bearing: Any, rng: Any, dt_s: Any, frame: str
+              ) -> ControlOutput:
+        tick = self.clock.tick(t_s, dt_s)
+        nav = check_navigation(nav_in, self.limits)
+        obs = check_observation(bearing, rng, self.limits, frame, nav.psi_rad)
+        try:
+            out = self._period(tick.t_s, tick.dt_s, nav, obs)
+            check_output(out, self.vessel.n_max_rps, type(self).__name__)
+        except Exception:
+            # Not an input error (those are caught above): a bug. Do not leave a half-updated
+            # controller behind; the next call starts afresh (WAITING, estimator empty).
+            self.reset()
+            raise
+        self.last_output = out
+        self.clock.commit(tick)
+        return out
+
+    def reset(self) -> None:  # pragma: no cover - the subclass's
+        raise NotImplementedError
+
+    def _period(self, t_s: float, dt_s: float, nav: VesselState, obs: ObservationCheck
+                ) -> ControlOutput:  # pragma: no cover - the subclass's
+        raise NotImplementedError
+
+
 __all__ = [
     "BEARING_FRAMES",
+    "CheckedController",
     "NAV_FIELDS",
     "REJECT_CODES",
     "ControlClock",
@@ -249,4 +330,5 @@ __all__ = [
     "check_bearing_frame",
     "check_navigation",
     "check_observation",
+    "check_output",
 ]

@@ -114,15 +114,22 @@ class MissionSettings(_Validated):
     uncertainty_sigmas: float = _nonneg(2.0)
     capability_fraction: float = field(default=0.5,
                                        metadata={"check": lambda w, n, v: check_range(w, n, v, 0.05, 1.0)})
-    # --- the real-boat interface -----------------------------------------------------------
+    # --- the real-boat interface (the clock of salvage/inputs.py, as SalvageParams) --------
+    # `update` accepts a control interval in [min_dt_s, max_dt_s]; 1 ms: a loop faster than
+    # 1 kHz is not a boat's, and a smaller step (5e-324 s from two nearly equal stamps) is a
+    # repeated stamp.
     nominal_dt_s: float = _pos(0.1)
-    max_dt_s: float = _pos(1.0)
+    min_dt_s: float = field(default=1e-3, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 1.0)})
+    max_dt_s: float = field(default=1.0, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 10.0)})
     bearing_frame: str = field(default="global", metadata={"check": _frame})
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.nominal_dt_s > self.max_dt_s:
             raise ParameterError("nominal_dt_s", self.nominal_dt_s, f"<= max_dt_s = {self.max_dt_s}",
+                                 self._where)
+        if not self.min_dt_s <= self.nominal_dt_s:
+            raise ParameterError("min_dt_s", self.min_dt_s, f"<= nominal_dt_s = {self.nominal_dt_s}",
                                  self._where)
 
 
