@@ -26,12 +26,15 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/usv-salvage bench
 
-# 100,000 random good and bad inputs through SalvageController.update; prints the counts and
-# fails unless every count that must be 0 is 0 (outside the test suite: ~2-4 min).
+# 100,000 random good and bad inputs through each salvage controller's update (the predictive
+# default and the paper's STT; 20,000 each with the small boat); prints the counts and fails
+# unless every count that must be 0 is 0 (outside the test suite: ~5-8 min).
 FUZZ_CALLS ?= 100000
 fuzz: $(STAMP)
-	$(BIN)/python scripts/fuzz_controller.py --calls $(FUZZ_CALLS) --seed 0
-	$(BIN)/python scripts/fuzz_controller.py --calls 20000 --seed 1 --vessel small-boat
+	$(BIN)/python scripts/fuzz_controller.py --controller predictive --calls $(FUZZ_CALLS) --seed 0
+	$(BIN)/python scripts/fuzz_controller.py --controller predictive --calls 20000 --seed 1 --vessel small-boat
+	$(BIN)/python scripts/fuzz_controller.py --controller paper --calls $(FUZZ_CALLS) --seed 0
+	$(BIN)/python scripts/fuzz_controller.py --controller paper --calls 20000 --seed 1 --vessel small-boat
 # Issue 9's must-show: the independent test plants (tests/plants) through `onboard`, then 200
 # randomised missions on each plant with the onboarded boat (about an hour on 2 cores).
 mustshow: $(STAMP)

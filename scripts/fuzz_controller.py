@@ -1,7 +1,12 @@
-"""Fuzz `SalvageController.update` with random good and bad inputs; print the counts.
+"""Fuzz a salvage controller's `update` with random good and bad inputs; print the counts.
 
-    python scripts/fuzz_controller.py [--calls 100000] [--seed 0] [--vessel paper-sim] [--json]
-    make fuzz
+    python scripts/fuzz_controller.py [--calls 100000] [--seed 0] [--vessel paper-sim]
+                                      [--controller predictive|paper] [--json]
+    make fuzz          # both controllers, paper-sim and small-boat
+
+`--controller`: "predictive" (`PredictiveSalvageController`, the default `SalvageController`) or
+"paper" (`PaperSalvageController`, the published STT); both share the input contract of
+`salvage.inputs`, so the harness and its counts are the same for both.
 
 Each episode drives one controller in closed loop with the package's vessel model towards a
 drifting target (so every phase is visited) and, at random, replaces what it is given with a bad
@@ -41,7 +46,13 @@ from usv_salvage.boat import load_boat
 from usv_salvage.errors import MeasurementError
 from usv_salvage.limits import StateLimits
 from usv_salvage.model import actuate_propeller, advance_state
-from usv_salvage.salvage import SalvageController, SalvageParams
+from usv_salvage.salvage import (
+    MissionSettings,
+    PaperSalvageController,
+    PredictiveSalvageController,
+    SalvageController,
+    SalvageParams,
+)
 from usv_salvage.types import VesselState, real_value
 
 NAV_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
@@ -65,10 +76,12 @@ class Raises:
 
 
 class Fuzzer:
-    def __init__(self, vessel_name: str, seed: int) -> None:
+    def __init__(self, vessel_name: str, seed: int, controller: str) -> None:
         # The boat preset: its vessel, gains and [salvage] settings (workspace radius).
         cfg = load_boat(vessel_name)
         self.vessel, self.gains, self.salvage = cfg.vessel, cfg.gains, dict(cfg.salvage)
+        self.salvage.pop("controller", None)
+        self.kind = controller
         self.p = self.vessel.as_array()
         self.lim = StateLimits.for_vessel(self.vessel)
         self.rng = np.random.default_rng(seed)
@@ -76,6 +89,28 @@ class Fuzzer:
         self.other: Counter[str] = Counter()
         self.phases: Counter[str] = Counter()
         self.examples: dict[str, str] = {}
+
+    # --- the controllers -------------------------------------------------------------------
+
+    def make(self, vary: bool = True):
+        """A fresh controller of the chosen kind; `vary`: random settings that change which
+        code paths run (rapid approach or not, water model; a limited field of view)."""
+        r = self.rng
+        if self.kind == "paper":
+            extra = ({"rapid_approach_enabled": bool(r.random() < 0.8),
+                      "water_velocity_model": "target_drift" if r.random() < 0.7 else "none"}
+                     if vary else {})
+            return PaperSalvageController(self.vessel, SalvageParams(**{**self.salvage, **extra}), self.gains)
+        extra = {}
+        if vary and r.random() < 0.3:
+            extra = {"sensor_fov_rad": float(r.uniform(1.0, 3.0))}
+        return PredictiveSalvageController(self.vessel, MissionSettings(**{**self.salvage, **extra}))
+
+    def far_m(self, ctrl) -> float:
+        """A distance from which every phase is visited (past the rapid-resume distance)."""
+        if isinstance(ctrl, PaperSalvageController):
+            return 1.5 * ctrl.params.rapid_resume_m(self.vessel)
+        return 1.5 * ctrl.derived["resume_distance_m"]
 
     # --- bad values -------------------------------------------------------------------------
 
@@ -108,12 +143,12 @@ class Fuzzer:
 
     # --- one episode ------------------------------------------------------------------------
 
-    def episode(self, ctrl: SalvageController, calls: int) -> int:
+    def episode(self, ctrl, calls: int) -> int:
         """Run `calls` update calls; returns how many were made."""
         r = self.rng
         p, vessel = self.p, self.vessel
         n_max = vessel.n_max_rps
-        far = 1.5 * ctrl.params.rapid_resume_m(vessel) * r.uniform(0.2, 1.5)
+        far = self.far_m(ctrl) * r.uniform(0.2, 1.5)
         ang = r.uniform(-math.pi, math.pi)
         target = np.array([far * math.cos(ang), far * math.sin(ang)])
         cur = r.uniform(-0.3, 0.3, 2)
@@ -121,7 +156,7 @@ class Fuzzer:
         n_l = n_r = 0.0
         base = None          # the stamp the next interval is measured from (documented clock)
         t = r.uniform(-1e4, 1e4) if r.random() < 0.3 else 0.0
-        dt = ctrl.params.nominal_dt_s
+        dt = ctrl.clock.nominal_dt_s
         made = 0
         blackout = 0          # calls left of a perception blackout (longer than lost_timeout_s)
         for _ in range(calls):
@@ -223,14 +258,15 @@ class Fuzzer:
                 frame_ok = kwargs.get("bearing_frame") in (None, "global", "body", "body_cw")
                 if (base is not None and tf is not None and math.isfinite(tf) and abs(tf) <= 1e10
                         and frame_ok and "dt_s" not in kwargs
-                        and (tf < base or tf - base > ctrl.params.max_dt_s)):
+                        and (tf < base or tf - base > ctrl.clock.max_dt_s)):
                     base = t = tf
                 continue
             except Exception as exc:  # noqa: BLE001 - what the fuzz counts
                 name = type(exc).__name__
                 self.other[name] += 1
                 self.examples.setdefault(name, f"{exc!r} (input: {bad_reason or 'good'}; t_s={t_call!r}, "
-                                         f"nav={nav!r}, obs={obs!r}, {kwargs}, phase {ctrl.phase.value})")
+                                         f"nav={nav!r}, obs={obs!r}, {kwargs}, phase "
+                                         f"{getattr(ctrl.phase, 'value', ctrl.phase)})")
                 if not bad_reason:
                     self.counts["broken_good_calls"] += 1
                 continue
@@ -245,7 +281,7 @@ class Fuzzer:
                 self.examples.setdefault("bad_observation_fused", f"obs={obs!r} {kwargs}")
             tf = _as_float(t_call)
             step = (_as_float(kwargs["dt_s"]) if kwargs.get("dt_s") is not None
-                    else (tf - base if base is not None else ctrl.params.nominal_dt_s))
+                    else (tf - base if base is not None else ctrl.clock.nominal_dt_s))
             base = t = tf
             n_l = actuate_propeller(out.propellers.n_left_rps, n_l, p, step)
             n_r = actuate_propeller(out.propellers.n_right_rps, n_r, p, step)
@@ -257,14 +293,15 @@ class Fuzzer:
                 self.counts["plant_restarts"] += 1
         return made
 
-    def probe(self, ctrl: SalvageController) -> bool:
+    def probe(self, ctrl) -> bool:
         """50 good closed-loop calls after the episode: all must succeed."""
         state = np.zeros(6)
         last = ctrl.clock.stamp_prev_s
-        t0 = (last if last is not None else 0.0) + ctrl.params.nominal_dt_s
+        dt = ctrl.clock.nominal_dt_s
+        t0 = (last if last is not None else 0.0) + dt
         try:
             for k in range(50):
-                out = ctrl.update(t0 + k * ctrl.params.nominal_dt_s, VesselState.from_array(state), 0.5, 30.0)
+                out = ctrl.update(t0 + k * dt, VesselState.from_array(state), 0.5, 30.0)
                 self.check_output(out, self.vessel.n_max_rps)
         except Exception as exc:  # noqa: BLE001
             self.examples.setdefault("broken_instance", repr(exc))
@@ -290,20 +327,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--episode", type=int, default=2_000, help="calls per controller instance")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--vessel", default="paper-sim")
+    default = "predictive" if SalvageController is PredictiveSalvageController else "paper"
+    ap.add_argument("--controller", choices=("predictive", "paper"), default=default,
+                    help=f"which salvage controller (default: the default SalvageController, {default})")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    fz = Fuzzer(args.vessel, args.seed)
+    fz = Fuzzer(args.vessel, args.seed, args.controller)
     t0 = time.perf_counter()
-    SalvageController(fz.vessel, SalvageParams(**fz.salvage), fz.gains)   # warms up (compiles)
+    fz.make(vary=False)          # the construction warms up (compiles or loads every kernel)
     construct_s = time.perf_counter() - t0
     before = _jit.compiled_signatures()
     instances = broken = 0
     t0 = time.perf_counter()
     while fz.counts["calls"] < args.calls:
-        rapid = fz.rng.random() < 0.8
-        water = "target_drift" if fz.rng.random() < 0.7 else "none"
-        ctrl = SalvageController(fz.vessel, SalvageParams(**{**fz.salvage, "rapid_approach_enabled": rapid,
-                                                             "water_velocity_model": water}), fz.gains)
+        ctrl = fz.make()
         instances += 1
         fz.episode(ctrl, min(args.episode, args.calls - fz.counts["calls"]))
         broken += not fz.probe(ctrl)
@@ -324,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         "plant_restarts": fz.counts["plant_restarts"],
         "accepted_calls_by_phase": dict(fz.phases),
         "construction_s": construct_s, "wall_s": wall, "examples": fz.examples,
-        "seed": args.seed, "vessel": args.vessel,
+        "seed": args.seed, "vessel": args.vessel, "controller": args.controller,
     }
     must = ("other_exceptions", "nonfinite_outputs", "out_of_limit_commands", "broken_instances",
             "kernels_compiled_in_update", "good_input_rejected", "bad_input_accepted",

@@ -1,5 +1,9 @@
-"""The real-boat controller cannot be poisoned (issue 10): every input is validated before any
-state changes, a later good input always works, one exception type, picklable errors."""
+"""The real-boat controllers cannot be poisoned (issue 10): every input is validated before any
+state changes, a later good input always works, one exception type, picklable errors.
+
+The contract is `salvage.inputs` (`CheckedController`), shared by both salvage controllers, so
+the tests of it run over both: "predictive" (`PredictiveSalvageController`, the default
+`SalvageController`) and "paper" (`PaperSalvageController`, the published STT)."""
 
 from __future__ import annotations
 
@@ -25,12 +29,35 @@ from usv_salvage.errors import (
 )
 from usv_salvage.limits import StateLimits
 from usv_salvage.params import PAPER_EXPERIMENT, PAPER_SIM
-from usv_salvage.salvage import SalvageController, SalvageParams
+from usv_salvage.salvage import (
+    MissionSettings,
+    PaperSalvageController,
+    PredictiveSalvageController,
+    SalvageController,
+    SalvageParams,
+)
 from usv_salvage.salvage.inputs import ControlClock, InputLimits, check_navigation, check_observation
-from usv_salvage.types import VesselState
+from usv_salvage.types import ControlOutput, PropellerCommand, VesselState
 
 Nav = namedtuple("Nav", "x_m y_m psi_rad u_mps v_mps r_radps")
 LIM = StateLimits.for_vessel(PAPER_SIM)
+KINDS = ("predictive", "paper")
+
+
+def make(kind: str, rapid: bool = True, vessel=PAPER_SIM, **kw):
+    """A controller of either kind on paper-sim (6.25 m workspace); `rapid` only matters to the
+    paper's STT (the predictive one has no switch: near targets start in terminal tracking)."""
+    if kind == "paper":
+        return PaperSalvageController(vessel, SalvageParams(rapid_approach_enabled=rapid, **kw))
+    return PredictiveSalvageController(vessel, MissionSettings(workspace_radius_m=6.25, **kw))
+
+
+def phase_of(ctrl) -> str:
+    return getattr(ctrl.phase, "value", ctrl.phase)
+
+
+def test_the_default_controller_is_the_predictive_one():
+    assert SalvageController is PredictiveSalvageController
 
 
 def finite(out) -> bool:
@@ -44,12 +71,12 @@ def within_limits(out, vessel=PAPER_SIM) -> bool:
             and abs(out.propellers.n_right_rps) <= vessel.n_max_rps)
 
 
-def rapid_controller() -> SalvageController:
+def rapid_controller(kind: str):
     """A controller in the rapid approach (target 300 m away, heading straight at it)."""
-    ctrl = SalvageController(PAPER_SIM, SalvageParams())
+    ctrl = make(kind)
     for k in range(30):
         ctrl.update(0.1 * k, VesselState(), 0.0, 300.0)
-    assert ctrl.phase.value == "rapid_approach"
+    assert phase_of(ctrl) == "rapid_approach"
     return ctrl
 
 
@@ -64,24 +91,26 @@ def good_calls(ctrl, t0: float, n: int = 20):
 
 # --- the cases listed in issue 10 --------------------------------------------------------------
 
-def test_a_5e_324_step_is_rejected_and_changes_nothing():
-    ctrl = rapid_controller()
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_5e_324_step_is_rejected_and_changes_nothing(kind):
+    ctrl = rapid_controller(kind)
     t_prev = ctrl.clock.stamp_prev_s
-    n_before = (ctrl._n_left, ctrl._n_right)
+    before = pickle.dumps(ctrl)          # every bit of the controller's state
     with pytest.raises(MeasurementError, match="dt_s"):
         ctrl.update(t_prev + 5e-324, VesselState(), 0.0, 300.0)
     with pytest.raises(MeasurementError, match="dt_s"):
         ctrl.update(t_prev + 1.0, VesselState(), 0.0, 300.0, dt_s=5e-324)
-    assert (ctrl._n_left, ctrl._n_right) == n_before and ctrl.clock.stamp_prev_s == t_prev
+    assert pickle.dumps(ctrl) == before and ctrl.clock.stamp_prev_s == t_prev
     good_calls(ctrl, t_prev)
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize(("field", "value"), [
     ("x_m", -1e300), ("y_m", 2e7), ("psi_rad", 1e300), ("u_mps", 1e6), ("v_mps", -50.0),
     ("r_radps", 300.0), ("u_mps", np.inf), ("r_radps", np.nan), ("x_m", 10**400),
 ])
-def test_absurd_own_state_is_rejected_in_the_rapid_approach_and_leaves_it_working(field, value):
-    ctrl = rapid_controller()
+def test_absurd_own_state_is_rejected_in_the_rapid_approach_and_leaves_it_working(kind, field, value):
+    ctrl = rapid_controller(kind)
     t = ctrl.clock.stamp_prev_s
     nav = dict.fromkeys(Nav._fields, 0.0)
     nav[field] = value
@@ -89,13 +118,14 @@ def test_absurd_own_state_is_rejected_in_the_rapid_approach_and_leaves_it_workin
         with pytest.raises(MeasurementError) as info:
             ctrl.update(t + 0.1 * (k + 1), Nav(**nav), 0.0, 300.0)
         assert info.value.field == f"nav.{field}"
-    assert ctrl.phase.value == "rapid_approach"
+    assert phase_of(ctrl) == "rapid_approach"
     good_calls(ctrl, t + 0.5, 50)
 
 
-def test_float32_and_other_real_numbers_are_accepted():
-    ctrl = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=False))
-    ref = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=False))
+@pytest.mark.parametrize("kind", KINDS)
+def test_float32_and_other_real_numbers_are_accepted(kind):
+    ctrl = make(kind, rapid=False)
+    ref = make(kind, rapid=False)
     for k in range(30):
         b, r = 0.3, 20.0 - 0.1 * k
         nav32 = Nav(*(np.float32(v) for v in (1.0, 2.0, 0.5, 0.25, 0.0, 0.01)))
@@ -110,9 +140,10 @@ def test_float32_and_other_real_numbers_are_accepted():
     assert out.diagnostics["target_seen"] == 1.0 and out.diagnostics["obs_rejected"] == 0.0
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("bad", [True, "1.0", None, [1.0], np.bool_(True), complex(1, 0), object()])
-def test_non_numbers_are_rejected_with_the_field(bad):
-    ctrl = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=False))
+def test_non_numbers_are_rejected_with_the_field(kind, bad):
+    ctrl = make(kind, rapid=False)
     ctrl.update(0.0, VesselState(), 0.3, 20.0)
     with pytest.raises(MeasurementError) as info:
         ctrl.update(0.1, Nav(0.0, 0.0, bad, 0.0, 0.0, 0.0), 0.3, 20.0)
@@ -121,22 +152,23 @@ def test_non_numbers_are_rejected_with_the_field(bad):
     assert out.diagnostics["obs_rejected"] == 1.0 and ctrl.last_rejection.field == "target_bearing_rad"
 
 
-def test_a_nav_object_that_raises_or_lacks_fields_is_a_measurement_error():
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_nav_object_that_raises_or_lacks_fields_is_a_measurement_error(kind):
     class Broken:
         @property
         def x_m(self):
             raise RuntimeError("driver crashed")
 
-    ctrl = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=False))
+    ctrl = make(kind, rapid=False)
     for nav in (Broken(), object(), None, (0.0,) * 6):
         with pytest.raises(MeasurementError, match="nav.x_m"):
             ctrl.update(0.0, nav, 0.3, 20.0)
     assert finite(ctrl.update(0.0, VesselState(), 0.3, 20.0))
 
 
-def test_a_backwards_clock_is_one_rejected_call_then_a_new_time_base():
-    ctrl = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=False,
-                                                      capture_confirm_s=3.0))
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_backwards_clock_is_one_rejected_call_then_a_new_time_base(kind):
+    ctrl = make(kind, rapid=False, capture_confirm_s=3.0)
     for k in range(1000):
         ctrl.update(1000.0 + 0.1 * k, VesselState(), 0.3, 20.0)
     internal = ctrl.clock.t_prev_s
@@ -170,8 +202,9 @@ def test_clock_rejections_never_lock_out():
         clock.commit(tick)
 
 
-def test_nan_in_from_array_is_caught_by_the_readme_pattern():
-    ctrl = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=False))
+@pytest.mark.parametrize("kind", KINDS)
+def test_nan_in_from_array_is_caught_by_the_readme_pattern(kind):
+    ctrl = make(kind, rapid=False)
     state = np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])
     try:
         ctrl.update(0.0, VesselState.from_array(state), 0.3, 20.0)
@@ -185,13 +218,54 @@ def test_nan_in_from_array_is_caught_by_the_readme_pattern():
         VesselState(x_m=float("inf"))
 
 
-def test_update_raises_nothing_but_measurement_error_for_bad_frames_and_times():
-    ctrl = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=False))
+@pytest.mark.parametrize("kind", KINDS)
+def test_update_raises_nothing_but_measurement_error_for_bad_frames_and_times(kind):
+    ctrl = make(kind, rapid=False)
     for kwargs in ({"bearing_frame": "ned"}, {"bearing_frame": 3}, {"dt_s": "0.1"},
                    {"dt_s": -1.0}, {"dt_s": 2.0}):
         with pytest.raises(MeasurementError):
             ctrl.update(0.0, VesselState(), 0.3, 20.0, **kwargs)
     assert finite(ctrl.update(0.0, VesselState(), 0.3, 20.0))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_an_outlier_is_reported_as_code_5_and_a_later_good_call_works(kind):
+    ctrl = make(kind, rapid=False)
+    for k in range(60):
+        out = ctrl.update(0.1 * k, VesselState(), 0.3, 20.0)
+    out = ctrl.update(6.0, VesselState(), -2.5, 200.0)       # 180 m off the settled estimate
+    assert out.diagnostics["reject_code"] == 5.0 and out.diagnostics["obs_rejected"] == 1.0
+    assert ctrl.last_rejection.field == "target"
+    out = ctrl.update(6.1, VesselState(), 0.3, 20.0)
+    assert out.diagnostics["reject_code"] == 0.0 and ctrl.last_rejection is None
+
+
+def _bad_output(*_args):
+    return ControlOutput(PropellerCommand(math.nan, 0.0, False), 0.0, 0.0, "waiting", {})
+
+
+def _raising(*_args):
+    raise ZeroDivisionError("a bug inside the period")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize(("period", "exc"), [(_bad_output, FloatingPointError),
+                                             (_raising, ZeroDivisionError)])
+def test_an_internal_failure_resets_the_controller_and_the_next_call_works(kind, period, exc):
+    """A non-finite output or an exception inside the period is a bug, not an input: it
+    propagates (it is not a MeasurementError), after the controller has reset itself."""
+    ctrl = rapid_controller(kind)
+    t = ctrl.clock.stamp_prev_s
+    ctrl._period = period                       # the bug, for one call
+    with pytest.raises(exc):
+        ctrl.update(t + 0.1, VesselState(), 0.0, 300.0)
+    del ctrl._period
+    assert phase_of(ctrl) == "waiting" and ctrl.clock.stamp_prev_s is None and ctrl.last_output is None
+    fresh = make(kind)
+    for k in range(20):                         # the next calls work, exactly as a fresh one
+        want = fresh.update(t + 0.1 * (k + 2), VesselState(), 0.0, 300.0)
+        got = ctrl.update(t + 0.1 * (k + 2), VesselState(), 0.0, 300.0)
+        assert got.propellers == want.propellers and got.phase == want.phase
 
 
 # --- errors pickle and copy -----------------------------------------------------------------------
@@ -213,10 +287,10 @@ def test_errors_pickle_and_deepcopy(exc):
             assert repr(getattr(clone, key)) == repr(value)
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("rapid", [False, True])
-def test_a_controller_holding_last_rejection_pickles_and_copies(rapid):
-    ctrl = rapid_controller() if rapid else SalvageController(
-        PAPER_SIM, SalvageParams(rapid_approach_enabled=False))
+def test_a_controller_holding_last_rejection_pickles_and_copies(kind, rapid):
+    ctrl = rapid_controller(kind) if rapid else make(kind, rapid=False)
     t = ctrl.clock.stamp_prev_s or 0.0
     ctrl.update(t + 0.1, VesselState(), float("nan"), 20.0)
     assert isinstance(ctrl.last_rejection, MeasurementError)
@@ -282,10 +356,11 @@ _call = st.tuples(
 )
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(calls=st.lists(_call, min_size=1, max_size=25), rapid=st.booleans())
-def test_any_input_sequence_raises_only_measurement_error_and_never_breaks(calls, rapid):
-    ctrl = SalvageController(PAPER_SIM, SalvageParams(rapid_approach_enabled=rapid))
+def test_any_input_sequence_raises_only_measurement_error_and_never_breaks(kind, calls, rapid):
+    ctrl = make(kind, rapid=rapid)
     t = 0.0
     for step, nav, (bearing, rng), dt in calls:
         t_call = t + step if isinstance(step, float) else step
