@@ -1,6 +1,7 @@
 """Start-up (issue 10): no kernel compiles (or is first loaded from the cache) inside `update`
-after construction, and the Numba cache falls back to a writable per-user location when the
-install is read-only."""
+after construction, for both salvage controllers (the predictive default on the "rescue"
+mission, the paper's STT on "mission" and "target-moving"), and the Numba cache falls back to
+a writable per-user location when the install is read-only."""
 
 from __future__ import annotations
 
@@ -20,13 +21,14 @@ _NO_COMPILE_IN_UPDATE = textwrap.dedent("""
     import numpy as np
     from usv_salvage import _jit
     from usv_salvage.model import actuate_propeller
-    from usv_salvage.salvage import SalvageController
+    from usv_salvage.salvage.inputs import CheckedController
     from usv_salvage.scenarios import load_scenario
     from usv_salvage.scenarios.base import KIND_HANDLERS
     from usv_salvage.scenarios.kinds.target import build_controller
 
     inside = {}
-    original = SalvageController.update
+    kinds = {}
+    original = CheckedController.update      # both controllers' update
     measured = set()       # the controllers under test (not the warm-up's throwaway copies)
 
     def counted(self, *args, **kw):
@@ -41,18 +43,21 @@ _NO_COMPILE_IN_UPDATE = textwrap.dedent("""
                 if v != before.get(k, 0):
                     inside[k] = inside.get(k, 0) + v - before.get(k, 0)
 
-    SalvageController.update = counted
+    CheckedController.update = counted
     calls = 0
     import dataclasses
-    for name, law, seed, duration in (("mission", "plos", 1, 400.0), ("target-moving", "plos", 3, 150.0),
-                                      ("mission", "los", 4, 250.0)):
-        sc = load_scenario(name).with_value("guidance", "law", law)
+    for name, law, seed, duration in (("rescue", None, 2, 400.0), ("mission", "plos", 1, 400.0),
+                                      ("target-moving", "plos", 3, 150.0), ("mission", "los", 4, 250.0)):
+        sc = load_scenario(name)
+        if law is not None:
+            sc = sc.with_value("guidance", "law", law)
         sc = dataclasses.replace(sc, duration_s=duration)
         sc = sc.with_value("sensor", "bearing_std_rad", 0.01).with_value("sensor", "range_std_m", 0.3)
         sc = sc.with_value("sensor", "dropout_probability", 0.1).with_value(
             "sensor", "outlier_probability", 0.03)
         ctrl = build_controller(sc)             # construction warms up
         measured.add(id(ctrl))
+        kinds[type(ctrl).__name__] = kinds.get(type(ctrl).__name__, 0) + int(round(duration / sc.dt_control_s))
         env = KIND_HANDLERS[sc.kind].environment(sc)
         rng = np.random.default_rng(seed)
         p, dt, x = sc.vessel.as_array(), sc.dt_control_s, sc.initial_state.as_array()
@@ -72,7 +77,7 @@ _NO_COMPILE_IN_UPDATE = textwrap.dedent("""
             nl = actuate_propeller(out.propellers.n_left_rps, nl, p, dt)
             nr = actuate_propeller(out.propellers.n_right_rps, nr, p, dt)
             x = sc.plant.advance(x, nl, nr, dt, env, p)
-    print(json.dumps({"calls": calls, "compiled_inside_update": inside}))
+    print(json.dumps({"calls": calls, "compiled_inside_update": inside, "calls_by_controller": kinds}))
 """)
 
 
@@ -81,7 +86,9 @@ def test_no_kernel_compiles_inside_update_after_construction():
                           text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     res = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert res["calls"] > 7_000
+    assert res["calls"] > 11_000
+    assert res["calls_by_controller"]["PredictiveSalvageController"] >= 4_000
+    assert res["calls_by_controller"]["SalvageController"] >= 7_000        # the paper's STT
     assert res["compiled_inside_update"] == {}
 
 
