@@ -57,7 +57,8 @@ _NO_COMPILE_IN_UPDATE = textwrap.dedent("""
             "sensor", "outlier_probability", 0.03)
         ctrl = build_controller(sc)             # construction warms up
         measured.add(id(ctrl))
-        kinds[type(ctrl).__name__] = kinds.get(type(ctrl).__name__, 0) + int(round(duration / sc.dt_control_s))
+        kind = type(ctrl).__name__
+        kinds[kind] = kinds.get(kind, 0) + int(round(duration / sc.dt_control_s))
         env = KIND_HANDLERS[sc.kind].environment(sc)
         rng = np.random.default_rng(seed)
         p, dt, x = sc.vessel.as_array(), sc.dt_control_s, sc.initial_state.as_array()

@@ -1,8 +1,10 @@
 """`usv-salvage bench`: speed and memory figures measured on this machine.
 
-Cold start (`cold_start_latency`): a fresh Python process with an empty NUMBA_CACHE_DIR builds the
-mission's `SalvageController` (construction compiles every kernel `update` can reach, see
-salvage/warmup.py) and flies the 4,000-cycle mission through `update`, timing every call; then,
+Cold start (`cold_start_latency`), for each salvage controller: a fresh Python process with an
+empty NUMBA_CACHE_DIR builds the scenario's controller ("rescue": the predictive default,
+`cold_*`; "mission": the paper's STT, `paper_cold_*`; construction compiles every kernel
+`update` can reach, see salvage/warmup.py) and flies the 4,000-cycle mission through `update`,
+timing every call; then,
 in the same process and as the reference measured beside it, a second controller flies the same
 mission warm; then a fixed pure-Python loop is timed as often, the machine's own jitter (on a
 loaded machine its p99 is far above its median, and so is every latency beside it). Reported:
@@ -226,16 +228,21 @@ def run_bench(include_reproduce: bool = True, progress=None, cold_start_only: bo
             progress(msg)
 
     out: dict[str, Any] = {}
-    say("cold start: fresh process, empty Numba cache, 4,000-cycle mission through update")
-    cold = cold_start_latency("mission")
-    out.update(cold_construction_s=cold["construction_s"],
-               cold_startup_s=cold["import_and_load_s"] + cold["construction_s"],
-               cold_update_max_ms=cold["cold"]["max_ms"], cold_update_p99_ms=cold["cold"]["p99_ms"],
-               cold_update_median_us=cold["cold"]["median_us"], cold_cycles=cold["cold"]["cycles"],
-               warm_update_max_ms=cold["warm"]["max_ms"], warm_update_p99_ms=cold["warm"]["p99_ms"],
-               warm_update_median_us=cold["warm"]["median_us"],
-               fixed_work_median_us=cold["fixed_work"]["median_us"],
-               fixed_work_p99_ms=cold["fixed_work"]["p99_ms"], fixed_work_max_ms=cold["fixed_work"]["max_ms"])
+    for prefix, scenario, who in (("", "rescue", "predictive controller (default)"),
+                                  ("paper_", "mission", "paper's STT")):
+        say(f"cold start, {who}: fresh process, empty Numba cache, 4,000-cycle {scenario} "
+            "mission through update")
+        cold = cold_start_latency(scenario)
+        figures = dict(
+            cold_construction_s=cold["construction_s"],
+            cold_startup_s=cold["import_and_load_s"] + cold["construction_s"],
+            cold_update_max_ms=cold["cold"]["max_ms"], cold_update_p99_ms=cold["cold"]["p99_ms"],
+            cold_update_median_us=cold["cold"]["median_us"], cold_cycles=cold["cold"]["cycles"],
+            warm_update_max_ms=cold["warm"]["max_ms"], warm_update_p99_ms=cold["warm"]["p99_ms"],
+            warm_update_median_us=cold["warm"]["median_us"],
+            fixed_work_median_us=cold["fixed_work"]["median_us"],
+            fixed_work_p99_ms=cold["fixed_work"]["p99_ms"], fixed_work_max_ms=cold["fixed_work"]["max_ms"])
+        out.update({prefix + k: v for k, v in figures.items()})
     if cold_start_only:
         return out
     say("PLOS control cycle (path-dubins)")
@@ -283,18 +290,29 @@ def format_table(res: dict[str, Any]) -> str:
         v = res.get(key)
         return "n/a" if v is None else fmt.format(v)
 
-    rows = [
-        ("start-up, empty Numba cache (imports + construction)", f("cold_startup_s") + " s", ""),
-        ("  of which SalvageController construction", f("cold_construction_s") + " s", ""),
-        ("STT update, empty cache: max over 4,000 cycles", f("cold_update_max_ms", "{:,.2f}") + " ms", ""),
-        ("STT update, empty cache: p99", f("cold_update_p99_ms", "{:,.3f}") + " ms", ""),
-        ("STT update, warm (reference, same run): max", f("warm_update_max_ms", "{:,.2f}") + " ms", ""),
-        ("STT update, warm (reference, same run): p99", f("warm_update_p99_ms", "{:,.3f}") + " ms", ""),
-        ("STT update, median cold / warm", f("cold_update_median_us", "{:,.0f}") + " / "
-         + f("warm_update_median_us", "{:,.0f}") + " us", ""),
-        ("machine jitter: fixed Python loop, median", f("fixed_work_median_us", "{:,.0f}") + " us", ""),
-        ("machine jitter: fixed Python loop, p99 / max", f("fixed_work_p99_ms", "{:,.2f}") + " / "
-         + f("fixed_work_max_ms", "{:,.2f}") + " ms", ""),
+    rows = []
+    for prefix, who in (("", "predictive (rescue)"), ("paper_", "paper STT (mission)")):
+        def g(key: str, fmt: str = "{:,.1f}", prefix: str = prefix) -> str:
+            return f(prefix + key, fmt)
+
+        rows += [
+            (f"{who}: start-up, empty Numba cache (imports + construction)", g("cold_startup_s") + " s", ""),
+            ("  of which the controller's construction", g("cold_construction_s") + " s", ""),
+            (f"{who} update, empty cache: max over 4,000 cycles",
+             g("cold_update_max_ms", "{:,.2f}") + " ms", ""),
+            (f"{who} update, empty cache: p99", g("cold_update_p99_ms", "{:,.3f}") + " ms", ""),
+            (f"{who} update, warm (reference, same run): max",
+             g("warm_update_max_ms", "{:,.2f}") + " ms", ""),
+            (f"{who} update, warm (reference, same run): p99",
+             g("warm_update_p99_ms", "{:,.3f}") + " ms", ""),
+            (f"{who} update, median cold / warm", g("cold_update_median_us", "{:,.0f}") + " / "
+             + g("warm_update_median_us", "{:,.0f}") + " us", ""),
+            ("  machine jitter, same process: fixed Python loop, median",
+             g("fixed_work_median_us", "{:,.0f}") + " us", ""),
+            ("  machine jitter, same process: fixed Python loop, p99 / max",
+             g("fixed_work_p99_ms", "{:,.2f}") + " / " + g("fixed_work_max_ms", "{:,.2f}") + " ms", ""),
+        ]
+    rows += [
         ("PLOS control cycle, median", f("plos_cycle_median_us") + " us", "8,500 us"),
         ("PLOS control cycle, p99", f("plos_cycle_p99_us") + " us", ""),
         ("LOS control cycle, median", f("los_cycle_median_us") + " us", ""),

@@ -14,8 +14,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-reproduce", action="store_true",
                    help="skip timing `reproduce` (the slowest part)")
     p.add_argument("--cold-start", action="store_true",
-                   help="only the cold start: update latency over the 4,000-cycle mission in a "
-                   "fresh process with an empty Numba cache, beside the same run warm")
+                   help="only the cold start of each salvage controller (predictive on 'rescue', "
+                   "the paper's STT on 'mission'): update latency over the 4,000-cycle mission in "
+                   "a fresh process with an empty Numba cache, beside the same run warm")
     p.add_argument("--out", type=Path, default=None, help="also write bench.json here")
     p.set_defaults(func=cmd_bench)
 
