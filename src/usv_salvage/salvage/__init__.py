@@ -2,7 +2,8 @@
 speed planning, target estimation, the phase machine and a controller a real boat can run.
 
 Two controllers, one contract (`update(t_s, nav, bearing, range, bearing_frame=...)`,
-`step(obs, dt_s)`, `reset()`, `STOP`, `from_boat(spec)`):
+`step(obs, dt_s)`, `reset()`, `STOP`, `from_boat(spec)`, `warm_up()`; the entry points and the
+input checks are one implementation, `inputs.CheckedController`, which both inherit):
 - `SalvageController` (the default, = `mission.PredictiveSalvageController`): the paper's
   key-point guidance as the reference of a predictive planner over the vessel model, hull
   contact a constraint, every setting derived from the boat;
@@ -18,8 +19,8 @@ Modules: `keypoint` (eqs. 18-19 geometry, the speed-limiting factor; compiled ke
 and thrust feed-forward), `estimator` (target position/velocity Kalman filter), `stt` (the
 phase machine), `rapid` (rapid-approach planning), `controller` (`SalvageController`),
 `params` (`SalvageParams`, `EstimatorParams`), `inputs` (validation of what `update` is given:
-navigation, target observation, clock; usable by any controller), `warmup` (start-up
-compilation). Each module's docstring states its decisions.
+navigation, target observation, clock, and the shared entry points), `warmup` (start-up
+compilation of either controller). Each module's docstring states its decisions.
 """
 
 from usv_salvage.salvage.controller import REJECT_CODES

@@ -15,7 +15,8 @@ Conventions and decisions (tested in tests/test_salvage_controller.py):
   "body" = relative to the bow, counter-clockwise (positive to port, the body frame of this
   package, x forward / y to port); "body_cw" = relative to the bow, clockwise (positive to
   starboard, the usual camera/lidar convention in NED). Range is from the body origin.
-- Inputs are checked by `salvage.inputs` before anything changes (the rules, the plausibility
+- Inputs are checked by `salvage.inputs` (`update` and `step` are `CheckedController`'s, shared
+  with the predictive controller) before anything changes (the rules, the plausibility
   bounds derived from the vessel and the clock are documented there and in the README, "Inputs
   and limits"). A target observation that cannot be a measurement (not a finite real number,
   range < 0 or > `max_range_m`, a bearing without a range) is *rejected*: treated exactly as a
@@ -42,8 +43,8 @@ Conventions and decisions (tested in tests/test_salvage_controller.py):
 - A target faster than the boat can go is chased at the phase's speed cap; the diagnostic
   `target_outrunning` is 1 while the estimated target speed exceeds that cap. Nothing else
   changes; no NaN can come out (every output is checked finite).
-- No NaN ever leaves `update`/`step`: the outputs are checked, and a non-finite value would be a
-  bug reported as FloatingPointError.
+- No NaN ever leaves `update`/`step`: the outputs are checked (`inputs.check_output`), and a
+  non-finite value would be a bug reported as FloatingPointError, after a reset.
 
 How each phase drives the propellers:
 - RAPID_APPROACH: `rapid.RapidApproach` (Dubins path to the predicted interception, PLOS at
