@@ -189,6 +189,11 @@ class Fuzzer:
                 kwargs["dt_s"] = self.good_number(dt)
             elif u < 0.11:
                 t_call = self.good_number(t_call)
+                # The stamp as sent: float32 has 0.25 s resolution at 2e6 s, so a rounded stamp
+                # can fall before the previous one or too close to it; judged as sent.
+                tf = _as_float(t_call)
+                if base is not None and not (ctrl.clock.min_dt_s <= tf - base <= ctrl.clock.max_dt_s):
+                    bad_reason = "stamp rounded off the clock rules"
             # --- frame
             if r.random() < 0.01:
                 kwargs["bearing_frame"] = [None, 3, "BODY", "ned", b"body"][r.integers(0, 5)]
