@@ -44,7 +44,11 @@ headings; when none keeps the clearance, the escapes: astern, ahead, turning eit
 each rolled out over `horizon_s` through the same policy, inner law, actuator and vessel model
 kernels (the model with the observed water, the target moving at its estimated velocity). Cost:
 time outside the starboard workspace, the target's distance from the hold point in the body
-frame, relative speed, a soft clearance margin and the cost-to-go at the end; constraint: the
+frame, relative speed, a soft clearance margin and the cost-to-go at the end, measured from the
+boat's rest point (where it comes to rest if it brakes then: surge within the planned stopping
+distance, sway coasting out over the model's sway time constant, which the hull cannot take out)
+to where the candidate settles (a GOAL policy at its goal pose; an escape at the rest point
+itself), then the settled state held; constraint: the
 hull rectangle's clearance to the target disc (radius + `uncertainty_sigmas` x the position
 standard deviation) never below `clearance_required_m`, checked with a swept bound between
 prediction steps. The lowest cost wins; if every candidate violates the constraint, the one
@@ -203,6 +207,7 @@ from usv_salvage.salvage.mission.layout import (
     Q_TAU_PSI,
     Q_TAU_R,
     Q_TAU_U,
+    Q_TAU_V,
     Q_TILT_SPEED,
     Q_U_APP,
     Q_U_ESC,
@@ -784,13 +789,36 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
         cost += h * _running_cost(xb, yb, rel, c, q)
         if cost + pen >= bound:
             return cost + pen, cmin, False
-    # Cost-to-go: the final state held for tail_s, plus the time still needed to reach the
-    # hold circle on the starboard side at the approach speed.
-    dist = math.sqrt((xt - x) ** 2 + (yt - y) ** 2)
-    ttg = abs(dist - q[Q_DSTAR]) / q[Q_U_APP]
-    if yb > 0.0:
-        ttg += math.pi * q[Q_DSTAR] / q[Q_U_APP]
-    cost += q[Q_TAIL] * _running_cost(xb, yb, rel, c, q) + q[Q_W_OUT] * ttg
+    # Cost-to-go, from where the boat comes to rest if it brakes now (the rest point: its surge
+    # stopped within the planned stopping distance, its sway coasting out over the sway time
+    # constant, both through the water) to where the candidate settles (GOAL: its goal pose;
+    # HOLD: the rest point itself): the time to get there at the approach speed, then the
+    # settled state held for tail_s.
+    cs_ = math.cos(psi)
+    sn_ = math.sin(psi)
+    u_r = u - (wx * cs_ + wy * sn_)
+    v_r = v - (-wx * sn_ + wy * cs_)
+    d_u = abs(u_r) * q[Q_DELAY] + 0.5 * u_r * u_r / q[Q_A_DEC]
+    if u_r < 0.0:
+        d_u = -d_u
+    d_v = v_r * q[Q_TAU_V]
+    xr = x + d_u * cs_ - d_v * sn_
+    yr = y + d_u * sn_ + d_v * cs_
+    if kind == KIND_GOAL:
+        cg = math.cos(th_psi)
+        sg = math.sin(th_psi)
+        gx = xt - (th_a * cg + th_d * sg)
+        gy = yt - (th_a * sg - th_d * cg)
+        ttg = math.sqrt((gx - xr) ** 2 + (gy - yr) ** 2) / q[Q_U_APP]
+        xs = th_a
+        ys = -th_d
+    else:
+        xs, ys = body_offset(xr, yr, psi, xt, yt)
+        ttg = abs(math.sqrt(xs * xs + ys * ys) - q[Q_DSTAR]) / q[Q_U_APP]
+        if ys > 0.0:
+            ttg += math.pi * q[Q_DSTAR] / q[Q_U_APP]
+    c_s = hull_disc_clearance(xs, ys, L, B, radius_m)
+    cost += q[Q_TAIL] * _running_cost(xs, ys, 0.0, c_s, q) + q[Q_W_OUT] * ttg
     return cost + pen, cmin, True
 
 

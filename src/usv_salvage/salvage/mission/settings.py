@@ -38,6 +38,8 @@ half of what the boat can do, the rest is margin for model error and disturbance
     horizon              = horizon_s, or clamp(1.5 (stopping time from approach speed +
                            (pi/2) / yaw_rate_cap), 10 s, 40 s)
     terminal_distance    = hold_abeam + L + approach x horizon / 2 (planner on inside it)
+    tau_sway             = the sway time constant m_v / Y_v at rest (model Jacobian): how far
+                           sway the hull cannot control carries it (the planner's rest point)
     stiffness            = lambda(u) = lambda0 + lambda1 |u|, the upper envelope of the model
                            Jacobian's eigenvalue magnitudes over the speed range
 """
@@ -141,6 +143,7 @@ class BoatFigures:
     surge_accel_mps2: float          # at rest, full ahead
     actuator_time_s: float           # propeller lag + a quarter of the range at the rate limit
     yaw_time_constant_s: float       # m_r / N_r at rest: 1 / |d(dr/dt)/dr| of the model
+    sway_time_constant_s: float      # m_v / Y_v at rest: 1 / |d(dv/dt)/dv| of the model
     slip_coef_s: float               # steady sway per unit u r: v_ss = -slip_coef u r (sway row)
     stiffness0_1ps: float            # lambda(u) = stiffness0 + stiffness1 |u|
     stiffness1_1pm: float
@@ -253,6 +256,8 @@ def _figures(vessel: Any) -> BoatFigures:
     h = 1e-6
     yaw_tc = 2.0 * h / abs(_deriv(p, 0.0, 0.0, 0.0, h, 0.0, 0.0)[2]
                            - _deriv(p, 0.0, 0.0, 0.0, -h, 0.0, 0.0)[2])
+    sway_tc = 2.0 * h / abs(_deriv(p, 0.0, 0.0, h, 0.0, 0.0, 0.0)[1]
+                            - _deriv(p, 0.0, 0.0, -h, 0.0, 0.0, 0.0)[1])
     # steady sway per unit (u r) from the sway row: 0 = dv/dv v + dv/dr r at speed u0
     u0 = max(0.25 * top, 0.1)
     hv = 1e-6
@@ -276,6 +281,7 @@ def _figures(vessel: Any) -> BoatFigures:
     return BoatFigures(top_speed_mps=float(top), top_speed_astern_mps=float(astern),
                        spin_rate_radps=spin, yaw_accel_radps2=yaw_acc, surge_accel_mps2=surge_acc,
                        actuator_time_s=actuator, yaw_time_constant_s=float(yaw_tc),
+                       sway_time_constant_s=float(sway_tc),
                        slip_coef_s=float(slip),
                        stiffness0_1ps=lam0, stiffness1_1pm=lam1,
                        effect_left=el, effect_right=er, astern_ratio_left=al,
@@ -437,6 +443,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "w_fov": 0.5, "actuator_delay_s": delay,
         "tilt_speed_mps": u_app, "leeway_prior_mps": 0.1,
         "yaw_accel_max_radps2": fig.yaw_accel_radps2, "accel_max_mps2": fig.surge_accel_mps2,
+        "tau_sway_s": fig.sway_time_constant_s,
 
     }
     missing = set(LY.Q_NAMES) - set(values)
