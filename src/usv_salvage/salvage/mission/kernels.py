@@ -66,6 +66,7 @@ from usv_salvage._jit import njit
 from usv_salvage.angles import wrap_angle
 from usv_salvage.model import actuate_propeller, advance_components, vessel_derivative
 from usv_salvage.params import P_N_MAX
+from usv_salvage.salvage.keypoint import body_offset
 from usv_salvage.salvage.mission.layout import (
     CS_CAPT_SINCE,
     CS_HAS_T,
@@ -231,16 +232,6 @@ BIG = 1e18
 
 # --------------------------------------------------------------------------------------------
 # Geometry
-
-
-@njit
-def body_offset(x, y, psi, xt, yt):
-    """Target position in the body frame (x forward, y to port)."""
-    dx = xt - x
-    dy = yt - y
-    c = math.cos(psi)
-    s = math.sin(psi)
-    return c * dx + s * dy, -s * dx + c * dy
 
 
 @njit
