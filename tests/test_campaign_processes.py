@@ -87,7 +87,9 @@ def assert_session_gone(sid: int, timeout_s: float = 10.0) -> None:
 
 
 def test_ctrl_c_saves_the_runs_and_ends_with_one_line(tmp_path):
-    proc, out = start(tmp_path)
+    # 200 runs of 0.2 s: the signal always lands mid-campaign, however late the first rows show
+    # (with 40 the whole campaign could end before the signal on a loaded CI machine).
+    proc, out = start(tmp_path, n_runs=200)
     wait_for_rows(proc, out, 4)
     assert len(workers_of(proc.pid)) == 2
     os.killpg(proc.pid, signal.SIGINT)          # what a terminal sends: to every process
@@ -96,7 +98,7 @@ def test_ctrl_c_saves_the_runs_and_ends_with_one_line(tmp_path):
     lines = [ln.strip() for ln in err.splitlines() if ln.strip()]
     saved = len(read_parts(out))
     assert lines == [f"usv-salvage: {saved} runs saved; run the same command to resume"]
-    assert 4 <= saved < 40
+    assert 4 <= saved < 200
     assert not list((out / "parts").glob("*.tmp"))
     assert_session_gone(proc.pid)
 
