@@ -54,13 +54,20 @@ def workers_of(pid: int) -> list[int]:
             and "resource_tracker" not in cmdline(p)]
 
 
+def _sigint_default() -> None:
+    """In the child before exec: SIGINT at its default, as in a terminal. A test suite started in
+    the background of a shell without job control (`cmd &`, as some CI runners do) inherits an
+    ignored SIGINT, and Python then leaves it ignored: the Ctrl-C test could not be a test."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(tmp_path: Path, n_runs: int = 40, workers: int = 2, delay_s: float = 0.2):
     out = tmp_path / "camp"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
         [sys.executable, str(HERE / "campaign_helpers.py"), str(out), str(n_runs), str(workers),
          str(delay_s)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True, env=env)
+        start_new_session=True, env=env, preexec_fn=_sigint_default)
     return proc, out
 
 
