@@ -47,9 +47,8 @@ def _assert_same_run(a, b):
 def test_compiled_mission_equals_the_python_loop(boat):
     """The campaign's compiled loop and `run_scenario` (the wrapper's `step` in `sim.simulate`)
     give the same run bit for bit: same kernels, same order, same random draws."""
-    from usv_salvage.campaign.runners import with_boat
-
-    sc = with_boat(load_scenario("rescue"), None if boat == "paper-sim" else boat)
+    sc = load_scenario("rescue")
+    sc = sc if boat == "paper-sim" else sc.with_boat(boat)
     sc = _noisy(sc).with_value("target", "x_m", 60.0).with_value("target", "y_m", 25.0)
     sc = replace(sc, gust=Gust(0.08, 40.0, 0.7, 1.1))
     _assert_same_run(run_mission_compiled(sc, rng_seed=7), run_scenario(sc, rng_seed=7))

@@ -16,7 +16,6 @@ from plants import PLANT_SPECS, make_plant, trial_log
 from usv_salvage.boat import load_boat
 from usv_salvage.cli import main
 from usv_salvage.identify import identify, trial_log_from_columns, trial_plan
-from usv_salvage.onboard import verify_scenario
 from usv_salvage.salvage import PaperSalvageController, SalvageController
 
 SIZES = {"cat-2m": (2.0, 1.08, 1.5), "mono-5m": (5.0, 2.0, 3.0)}   # length, beam, workspace radius
@@ -78,8 +77,8 @@ def test_onboard_writes_a_boat_that_everything_reads(boat_dir, capsys):
     assert run["hull_length_m"] == 2.0
 
 
-def test_missions_on_the_independent_plant_with_the_onboarded_boat(boat_dir, tmp_path):
-    """A campaign whose controller is `from_boat(DIR)` and whose plant is the independent one."""
+def independent_campaign(boat_dir, tmp_path, runs: int, seed: int):
+    """Missions whose controller is `from_boat(DIR)` and whose plant is the independent 2 m one."""
     from usv_salvage.campaign import load_ranges, run_campaign
     from usv_salvage.campaign.runners import MissionRun
 
@@ -87,13 +86,15 @@ def test_missions_on_the_independent_plant_with_the_onboarded_boat(boat_dir, tmp
     ranges = load_ranges(out / "verify" / "ranges.toml")
     run_fn = MissionRun(ranges.scenario, ranges.duration_s, ranges.drift_with_current, boat=str(out),
                         plant="plants:make_plant", plant_args=["cat-2m"])
-    camp = run_campaign(2, seed=7, out_dir=tmp_path / "mc", ranges=ranges, run_fn=run_fn, workers=0,
-                        progress=False)
-    assert camp.summary["failed_runs"] == 0 and camp.summary["runs"] == 2
+    return run_campaign(runs, seed=seed, out_dir=tmp_path / "mc", ranges=ranges, run_fn=run_fn,
+                        workers=0, progress=False).summary
 
 
-@pytest.mark.skipif(verify_scenario() != "rescue", reason="pending: the issue-11 mission controller "
-                    "(the 'rescue' scenario) that derives its settings from the boat")
+def test_missions_on_the_independent_plant_with_the_onboarded_boat(boat_dir, tmp_path):
+    summary = independent_campaign(boat_dir, tmp_path, runs=2, seed=7)
+    assert summary["failed_runs"] == 0 and summary["runs"] == 2
+
+
 @pytest.mark.xfail(strict=True, reason="known gap (issue 9 must-show not met): on the independent "
                    "2 m plant the predictive controller captures 4-5 of these 6 missions and touches "
                    "the hull (make mustshow, 50 runs: 28/50, 24 contacts; on the identified model "
@@ -101,14 +102,6 @@ def test_missions_on_the_independent_plant_with_the_onboarded_boat(boat_dir, tmp
                    "absorbed by the planner. Strict: this fails loudly once it passes.")
 def test_must_show_small_seeded_version(boat_dir, tmp_path):
     """Seeded missions on the independent plant all capture without hull contact."""
-    from usv_salvage.campaign import load_ranges, run_campaign
-    from usv_salvage.campaign.runners import MissionRun
-
-    out, _ = boat_dir
-    ranges = load_ranges(out / "verify" / "ranges.toml")
-    run_fn = MissionRun(ranges.scenario, ranges.duration_s, ranges.drift_with_current, boat=str(out),
-                        plant="plants:make_plant", plant_args=["cat-2m"])
-    camp = run_campaign(6, seed=1, out_dir=tmp_path / "mc", ranges=ranges, run_fn=run_fn, workers=0,
-                        progress=False)
-    assert camp.summary["captured"] == 6
-    assert camp.summary.get("hull_contacts", camp.summary.get("hull_overlap_runs")) == 0
+    summary = independent_campaign(boat_dir, tmp_path, runs=6, seed=1)
+    assert summary["captured"] == 6
+    assert summary["hull_contacts"] == 0

@@ -173,14 +173,9 @@ def _apply_current_and_heading(sc, sample: dict[str, float]):
     return sc
 
 
-def with_boat(sc, boat: str | None):
-    """The scenario on another boat (`Scenario.with_boat`), or itself when `boat` is None."""
-    return sc if boat is None else sc.with_boat(boat)
-
-
 class MissionRun:
     """One randomised run of a target/mission scenario (the default run function), optionally
-    on another boat than the scenario's (`boat`, see `with_boat`)."""
+    on another boat than the scenario's (`boat`, see `Scenario.with_boat`)."""
 
     input_keys = MISSION_INPUT_KEYS
     outcome_keys = MISSION_OUTCOME_KEYS
