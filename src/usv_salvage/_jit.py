@@ -15,8 +15,8 @@ chosen and why):
    ``<tmp>/usv-salvage-numba-<uid>``; it is set as Numba's cache directory for this process;
 4. if nothing is writable, the kernels compile without a cache (every process compiles) and a
    warning says so.
-Without a usable cache, a cold start compiles every kernel (about 20-30 s on the 2-core
-reference machine, see the README); `SalvageController` does that in its construction.
+Without a usable cache a cold start compiles every kernel, which `SalvageController` does in its
+construction (figures: docs/decisions.md, "Cold-start latency").
 
 Every dispatcher made here is listed in `DISPATCHERS`, so tests can check that nothing compiles
 after start-up (`compiled_signatures`).

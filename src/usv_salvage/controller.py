@@ -5,16 +5,13 @@ left/right propeller commands. The numeric step is one Numba kernel (`controller
 internal state in a small array owned by the caller, so the simulator, the PLOS prediction and the
 compiled batch loops all run this very code.
 
-Decisions where the paper is silent (tested in tests/test_controller.py):
-- Integral gains are per-sample gains of a discrete PID at Table 1's sampling period
-  t_step = 0.1 s: I_k = k_i * sum(e_j). At another control period the sum is scaled by
-  dt / 0.1 s, so the continuous-time behaviour is kept. Measured (controller-1ms, 300 s): with a
-  plain time integral k_i * int(e dt) the speed only reaches 0.92 m/s, with the per-sample form
-  0.993 m/s, matching the paper's Fig. 12 and the prototype in PAPER_NOTES (0.98 m/s).
-- Anti-windup by clamping: when a propeller command saturates at n_max and a channel's integral
-  step would push further into saturation, that step is not taken.
-- Derivative on the error, by finite difference over the control period; zero on the first
-  step after reset (no derivative kick). The heading error difference is wrapped too.
+Where the paper is silent (tested in tests/test_controller.py; why and the measurement:
+docs/decisions.md, "Integral gains are per-sample gains"):
+- Integral gains are per-sample gains of a discrete PID at Table 1's t_step = 0.1 s,
+  I_k = k_i * sum(e_j); at another control period the sum is scaled by dt / 0.1 s.
+- Anti-windup by clamping: a channel's integral step that would push a saturated propeller
+  command further into saturation is not taken.
+- Derivative on the (wrapped) error by finite difference, zero on the first step after reset.
 - Commands are clamped to +-n_max here; the rate limit is the actuator's (model.actuate_propeller).
 """
 

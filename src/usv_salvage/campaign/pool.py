@@ -1,12 +1,9 @@
 """The local process pool of a campaign: a dead worker costs only its own run, the workers never
 outlive the campaign, Ctrl-C and SIGTERM end it cleanly.
 
-Why not `concurrent.futures.ProcessPoolExecutor` (what the engine used): one worker killed by
-SIGKILL (the OOM killer, a user) breaks the executor and fails every pending future (measured:
-"18 runs were lost" for one killed worker); after SIGTERM to the parent, or the parent killed by
-a time-out, the workers and the resource tracker were still running 22 s later; and Ctrl-C, which
-a terminal sends to every process of the group, printed a KeyboardInterrupt traceback from each
-worker.
+Why not `concurrent.futures.ProcessPoolExecutor` (what the engine used): a killed worker breaks
+it as a whole, its workers outlive a killed parent, and Ctrl-C printed a traceback from every
+worker (measured: docs/decisions.md, "Campaign processes: a pool of our own").
 
 How this pool works:
 - K worker processes, started with "spawn" (clean: no inherited threads or Numba state), each

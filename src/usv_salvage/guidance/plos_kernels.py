@@ -13,19 +13,16 @@ straight stretches beta_hat = 0 and PLOS is LOS.
 The prediction (eqs. 14-16) runs the very kernels of the simulator -- this guidance formula with
 the candidate beta, ``controller.controller_step`` on a copy of the controller's state,
 ``model.actuate_propeller`` and ``model.advance_components`` -- from the measured state and the
-propeller speeds the loop expects (ctx). The paper discretises with forward Euler at t_step =
-0.1 s, which diverges at 5 m/s (yaw time constant ~0.05 s, PAPER_NOTES); here each prediction
-step is integrated with RK4 sub-steps (GP_PLOS_NSUB), as the plant.
+propeller speeds the loop expects (ctx). Each prediction step is integrated with RK4 sub-steps
+(GP_PLOS_NSUB), as the plant, not the paper's forward Euler at t_step = 0.1 s, which diverges
+at 5 m/s.
 
 The search is Brent's bounded minimiser (golden section + parabolic steps, as
 ``scipy.optimize.fminbound``) over [-beta_max, beta_max], warm-started at the last beta_hat;
 when the warm start is at a bound and the cost rises inwards, the bound is kept after two
-evaluations (the bound is active much of the time: the crab angle in the paper's turns at 5 m/s
-exceeds 15 deg). Against a 301-point grid the cost found is within 0.4% (worst case measured,
-tests/test_plos.py asserts 1%). Measured kernel time with N_p = 150 (one core, shared machine):
-median 140 us per control cycle on path-interpolated, 106 us on path-dubins, 4.4 / 2.0 cost
-evaluations per curved step on average; N_p, the norm and the sub-steps are discussed in
-``laws.PlosParams``.
+evaluations (the bound is active much of the time in the paper's turns). Its accuracy against a
+grid and its cost, and N_p, the norm and the sub-steps: docs/decisions.md ("PLOS's drift
+search", "PLOS settings the paper leaves open") and ``laws.PlosParams``.
 """
 
 from __future__ import annotations

@@ -8,25 +8,11 @@ needed to follow the path at speed u, which is what the comparison with a turnin
 means; d gamma / dx = (d gamma / ds) / cos(gamma) agrees with it where the path heads east and
 blows up where the path heads north or south (as any arc turning 90 degrees from east does).
 
-Choice of r_max (``DEFAULT_SEGMENTATION_R_MAX_RADPS``). Taken literally as the vessel's maximum
-turning rate, nothing on the paper's paths would be "curved": their tightest radius is about
-225 m (226.5 m on the single cubic y(x), 246.2 m on the natural spline), which needs only
-0.022 rad/s at 5 m/s. So r_max acts as a segmentation constant. With r_max = 0.003 rad/s a
-radius below u / (1.05 r_max) = 1587 m counts as curved at 5 m/s. On the paper's waypoints at
-5 m/s that gives (arc length, metres):
-
-- single cubic y(x), length 1554.7 m: curved 0-601.7 (x 0-518 m), straight 601.7-900.7
-  (x 518-751 m, around the inflection), curved 900.7-1554.7;
-- natural spline, length 1462.7 m: straight 0-87.6 (natural ends have zero curvature), curved
-  87.6-607.3, straight 607.3-777.4, curved 777.4-1343.8, straight 1343.8-1462.7;
-- straight + arc: the straight is straight (zero curvature, whatever r_max), any arc with radius
-  below 1587 m is curved.
-
-Every value from 0.002 to 0.005 rad/s (radius thresholds 2381 m to 952 m) gives this same
-pattern, with boundaries moving by up to 70 m; 0.003 keeps most of each bend curved while the
-near-straight stretch around each inflection (and the natural spline's ends) stays straight.
-These numbers are checked by tests/test_segmentation.py. Pass ``r_max_radps`` explicitly to use
-another split.
+r_max (``DEFAULT_SEGMENTATION_R_MAX_RADPS``, 0.003 rad/s) is a segmentation constant, not the
+vessel's turning rate (taken literally, nothing on the paper's paths would be curved): a radius
+below u / (1.05 r_max) counts as curved. How it was chosen and the splits it gives on the
+paper's paths (checked by tests/test_segmentation.py): docs/decisions.md, "The segmentation
+constant r_max of eq. 10". Pass ``r_max_radps`` explicitly to use another split.
 """
 
 from __future__ import annotations
@@ -42,7 +28,7 @@ from usv_salvage.paths import kernels as k
 from usv_salvage.paths.base import Path
 
 DEFAULT_SEGMENTATION_R_MAX_RADPS = 0.003
-"""Segmentation constant r_max of eq. 10 [rad/s]; see the module docstring for how it was set."""
+"""Segmentation constant r_max of eq. 10 [rad/s]; how it was set: docs/decisions.md."""
 
 DEFAULT_SEGMENTATION_THRESHOLD = 1.05
 """kappa above which a stretch of path is curved (section 3.1)."""

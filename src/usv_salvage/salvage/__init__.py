@@ -20,7 +20,8 @@ and thrust feed-forward), `estimator` (target position/velocity Kalman filter), 
 phase machine), `rapid` (rapid-approach planning), `controller` (`SalvageController`),
 `params` (`SalvageParams`, `EstimatorParams`), `inputs` (validation of what `update` is given:
 navigation, target observation, clock, and the shared entry points), `warmup` (start-up
-compilation of either controller). Each module's docstring states its decisions.
+compilation of either controller). Each module's docstring states its decisions; why, and what
+was measured: docs/decisions.md ("The published STT", "Safe capture").
 """
 
 from usv_salvage.salvage.controller import REJECT_CODES

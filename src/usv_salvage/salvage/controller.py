@@ -9,55 +9,30 @@ simulator; it is also the `ControlSystem` the simulator runs (`reset()`, `step(o
     out = ctrl.update(t_s, nav, bearing_rad, range_m)      # nav: VesselState or alike
     send(out.propellers.n_left_rps, out.propellers.n_right_rps)
 
-Conventions and decisions (tested in tests/test_salvage_controller.py):
-- Bearing frames (`SalvageParams.bearing_frame`, or `bearing_frame=` per call):
-  "global" = counter-clockwise from east (the simulator's `Observation` always uses this);
-  "body" = relative to the bow, counter-clockwise (positive to port, the body frame of this
-  package, x forward / y to port); "body_cw" = relative to the bow, clockwise (positive to
+Contract (the rules are `salvage.inputs`', shared with the predictive controller; README "Inputs
+and limits"; tested in tests/test_salvage_controller.py):
+- Bearing frames (`SalvageParams.bearing_frame`, or `bearing_frame=` per call): "global" =
+  counter-clockwise from east (the simulator's `Observation`); "body" = relative to the bow,
+  counter-clockwise (positive to port); "body_cw" = relative to the bow, clockwise (positive to
   starboard, the usual camera/lidar convention in NED). Range is from the body origin.
-- Inputs are checked by `salvage.inputs` (`update` and `step` are `CheckedController`'s, shared
-  with the predictive controller) before anything changes (the rules, the plausibility
-  bounds derived from the vessel and the clock are documented there and in the README, "Inputs
-  and limits"). A target observation that cannot be a measurement (not a finite real number,
-  range < 0 or > `max_range_m`, a bearing without a range) is *rejected*: treated exactly as a
-  missing observation, reported in the diagnostics (`obs_rejected` = 1, `reject_code`, see
-  `REJECT_CODES`) and in `last_rejection` (a `MeasurementError` saying field, value and what was
-  expected). It is never raised: perception glitches are routine, and the lost-target timeout
-  handles a persistent failure safely. An observation the estimator's gate rejects as an
-  outlier is reported the same way (code 5).
-- Own navigation that cannot be used (not a finite real number, outside the vessel's
-  plausibility bounds) or an unusable time stamp / control interval raises `MeasurementError`,
-  the only exception `update` raises for bad data: without its own state the controller cannot
-  compute anything meaningful. The call changes nothing the next call depends on (the clock
-  re-bases after a stall or a backwards jump, so nothing locks the controller out); the caller
-  commands zero propeller speed (`SalvageController.STOP`). Any other exception would be a bug:
-  the controller resets itself before it propagates, so the next call starts afresh.
-- Start-up: the construction compiles (or loads from Numba's cache) every kernel `update` can
-  reach, by running throwaway copies through short synthetic missions (`warm_up`, once per
-  process and guidance law), so no control period pays compilation.
-- A missing observation keeps the last estimate, propagated with the estimated velocity, for
-  `lost_timeout_s`; then the phase is TARGET_LOST and the propeller commands are zero until the
-  target is seen again (the estimator then restarts from that observation, and the phase is
-  chosen by distance as at the start). Before the first observation the phase is WAITING (zero
-  commands too).
-- A target faster than the boat can go is chased at the phase's speed cap; the diagnostic
-  `target_outrunning` is 1 while the estimated target speed exceeds that cap. Nothing else
-  changes; no NaN can come out (every output is checked finite).
-- No NaN ever leaves `update`/`step`: the outputs are checked (`inputs.check_output`), and a
-  non-finite value would be a bug reported as FloatingPointError, after a reset.
+- Unusable own navigation, time stamp or control interval raises `MeasurementError` (the only
+  exception for bad data) and changes nothing; the caller commands `STOP` for that period.
+- An unusable target observation (not a finite real number, range < 0 or > `max_range_m`, a
+  bearing without a range), or one the estimator's gate rejects (code 5), is never raised: it is
+  treated as missing and reported (`obs_rejected`, `reject_code`, `REJECT_CODES`,
+  `last_rejection`).
+- WAITING before the first observation and TARGET_LOST after `lost_timeout_s` without one (the
+  estimate propagated until then; restarted from the next observation): zero commands. A target
+  faster than the phase's speed cap is chased at the cap (`target_outrunning` = 1).
+- Outputs are always finite (checked: a non-finite one would be a FloatingPointError); any
+  other exception is a bug and resets the controller before it propagates.
+- The construction compiles every kernel `update` can reach (`warm_up`).
 
-How each phase drives the propellers:
-- RAPID_APPROACH: `rapid.RapidApproach` (Dubins path to the predicted interception, PLOS at
-  u_max through `guidance.PathFollowingSystem`), the Table 1 PID as it is.
-- BRAKING: both propellers at -n_max (the paper's full reverse).
-- TERMINAL_TRACKING / HOLDING: `terminal.TerminalGuidance` gives (psi_d, u_d) or a brake; then,
-  decisions measured on paper-sim (see `speed` and the comments in `_terminal`): the speed
-  reference is slewed (in the water frame) and a thrust feed-forward is added to both propellers;
-  the heading reference is rate-limited to `heading_rate_max_radps` (0.2 rad/s, about the peak
-  turn rate of the 0.9 rad turn in place of Fig. 16); the heading integral only accumulates
-  within `heading_integral_band_rad` of the reference (integral separation); the PID's
-  integrators are reset when a stage starts from rest (ALIGN -> APPROACH, BRAKE -> HOLD).
-- WAITING / TARGET_LOST: zero propeller commands.
+Phases: RAPID_APPROACH = `rapid.RapidApproach` (Dubins path, PLOS at u_max) with the Table 1
+PID as it is; BRAKING = both propellers at -n_max; TERMINAL_TRACKING / HOLDING =
+`terminal.TerminalGuidance` through a shaped PID (speed reference slew and thrust feed-forward,
+`speed`; heading reference rate limit, integral separation, integrators reset when a stage starts
+from rest; see `_terminal`). Why and what was measured: docs/decisions.md, "The published STT".
 """
 
 from __future__ import annotations

@@ -12,8 +12,7 @@ estimated. Decision: a constant-velocity Kalman filter on the global position (s
   velocity estimate a low-pass of the position differences with a time constant of a few seconds;
 - a chi-square gate (`gate_sigma`) rejects outliers; `reinit_after_rejections` consecutive
   rejections restart the filter (the target is elsewhere).
-Measured (tests/test_stt.py): with 0.01 rad / 0.1 m noise at 20 m the speed estimate of a
-0.5 m/s target settles within 0.05 m/s in about 10 s.
+Measured convergence (tests/test_stt.py): docs/decisions.md, "The target estimator".
 """
 
 from __future__ import annotations

@@ -4,33 +4,19 @@ Pure functions, compiled once (Numba) and usable from Python as they are. Angles
 from east; "starboard" is the body's -y side, so a target is on the starboard side when its
 bearing relative to the bow is negative.
 
-Stationary target (eq. 18): the key point is the tangent point, on the auxiliary circle of radius
-R_s around the target, of the tangent from the USV that is the vector USV->target rotated
-counter-clockwise: psi_d = psi_t + asin(R_s / l_t). Sailing along it leaves the target to
-starboard. Decision for l_t <= R_s (asin undefined; the USV is already inside the circle): use
-the continuous limit psi_d = psi_t + pi/2, i.e. turn so that the target is abeam to starboard;
-the key point is then the USV's own position.
-
-Moving target (eq. 19): key point P_k = P_t + R_s R(pi/2) u_t / |u_t| (target velocity rotated 90
-degrees counter-clockwise: the USV runs on the target's left, the target on the USV's starboard).
-Decisions (measured in tests/test_keypoint.py and the scenario tests):
-- The heading aims at `moving_aim_point`: the key point moved `lookahead` metres ahead along the
-  target's course, and never behind the USV's own along-track position. Far from the key point
-  this is the paper's bearing to the key point; near it the bearing to the key point itself is
-  singular (it swings by pi when the USV passes it), so the aim point turns the law into LOS
-  guidance onto the line through P_k parallel to the target's course. The lookahead is at least
-  the USV's cross-track offset from that line, so the line is intercepted at 45 deg at most: the
-  Table 1 heading loop turns slowly at speed, and a steeper intercept overshoots the line by
-  several metres, into the target's own track (measured: 0.1 m from the target, head-on case).
-  Far behind the key point the aim point differs from eq. 19's by a few degrees.
-- The distance error d~ of eq. 20 is printed as l_t - R_s, which is unsigned near the key point:
-  a USV ahead of the key point would speed up. `projected_distance_error` is the signed distance
-  to the key point along the desired heading: it equals the distance to the key point when the
-  USV heads at it, is negative when the USV has passed it, and is what the speed law uses by
-  default (the paper's form is kept as `paper_distance_error`).
-- Speed-limiting factor: the printed "tanh(psi~) + 1" is read, as the text and Fig. 9 describe
-  it (close to 1 for a small heading error, towards 0 for a large one), as
-  k_barrier = 1 - tanh(|psi~| / scale), scale = 1 rad by default.
+- Stationary target (eq. 18): the key point is the tangent point, on the auxiliary circle of
+  radius R_s around the target, of the tangent from the USV that is the vector USV->target
+  rotated counter-clockwise: psi_d = psi_t + asin(R_s / l_t), which leaves the target to
+  starboard; for l_t <= R_s the continuous limit psi_d = psi_t + pi/2 (key point = the USV).
+- Moving target (eq. 19): P_k = P_t + R_s R(pi/2) u_t / |u_t| (the USV on the target's left,
+  the target on the USV's starboard); `moving_aim_point` is P_k moved `lookahead` ahead along
+  the target's course, never behind the USV's along-track position, the lookahead at least the
+  USV's cross-track offset (LOS onto the line through P_k, intercepted at 45 deg at most).
+- Distance error (eq. 20): `projected_distance_error`, signed along the desired heading (the
+  default), and the printed l_t - R_s as `paper_distance_error`.
+- Speed-limiting factor: k_barrier = 1 - tanh(|psi~| / scale), the reading of the printed
+  "tanh(psi~) + 1".
+Why these readings, and what was measured: docs/decisions.md, "The published STT".
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Parameters of the salvage target tracking (STT) algorithm: validated, units in every name.
 
 Paper values (Table 1, section 3) are the defaults where the paper gives one; every other default
-is a decision documented beside its field and in the package docstring (`salvage/__init__.py`).
+is a decision documented beside its field, in the module docstrings of `salvage/` and, with its
+measurements, in docs/decisions.md ("The published STT").
 A bad value fails here, at construction, with the field's name and the offending value.
 """
 

@@ -1,50 +1,23 @@
 """Rapid approach (section 3.1): plan a path from the USV to the target and follow it at u_max.
 
-Decisions (the paper only says "sails towards the salvage target at maximum speed along the
-reference path", PLOS guidance):
-- End of the path: the target's *predicted* position at interception (the target estimate
-  propagated with its estimated velocity over the time the path takes at u_max; three fixed-point
-  iterations), and there the eq. 18 tangent key point with the tangent heading: the path runs in
-  on the line the terminal stationary logic would take, target to starboard, so the hand-over at
-  10 L needs no large turn.
-- The path: `DubinsPath.shortest` from the USV's pose to that pose with radius
-  `rapid_turning_radius_m` (200 m: the smallest the paper-sim boat follows at 5 m/s), a straight
-  line if the Dubins construction fails.
-- Re-plan when the predicted end has moved more than `replan_distance_m` from the planned one
-  (the velocity estimate changed, the target manoeuvres), at most every `replan_interval_s`, and
-  whenever the follower reaches the end of its path.
-- Guidance: `make_guidance(law, vessel, gains)` (PLOS by default) in a `PathFollowingSystem` at
-  u_max, told the water velocity estimate (PLOS predicts with it).
+- End of the path: the target's predicted position at interception (the estimate propagated
+  with its estimated velocity over the path's duration at u_max, by fixed-point iteration), at
+  the eq. 18 tangent key point with the tangent heading, so the path runs in on the line the
+  terminal stationary logic takes and the hand-over at 10 L needs no large turn.
+- The path: `DubinsPath.shortest` with radius `rapid_turning_radius_m` (a straight line if the
+  Dubins construction fails), followed by `make_guidance(law, vessel, gains)` (PLOS by default)
+  in a `PathFollowingSystem` at u_max, told the water velocity estimate every period (bounded
+  by `plos_water_speed_max_mps`).
+- Re-plan when the predicted end moves more than `replan_distance_m`, when the follower reaches
+  the end, and from the current pose when |y_e| > `replan_cross_track_m` (at most every
+  `replan_interval_s`).
+- Additions (each can be switched off): PIVOT first (`rapid_pivot`, stage `RapidStage.PIVOT`):
+  turn in place, at zero speed through the water, to the end pose's heading with the shaped PID
+  of the terminal phase, then plan from the pose reached, so the path is (nearly) straight;
+  PIVOT again (after slowing down) when a re-plan is longer than `rapid_loop_ratio` times the
+  straight distance to its end, instead of following a looping Dubins path.
 
-Additions to the paper (not in it; each can be switched off, measured on the shipped Monte Carlo
-ranges, `usv-salvage montecarlo --runs 100 --seed 0`):
-- PIVOT before the path (`rapid_pivot`, stage `RapidStage.PIVOT`): a twin-propeller boat turns in
-  place, so the rapid approach first turns, at zero speed through the water, to the heading of the
-  end pose (the bearing of the tangent point seen from the USV, which is also the heading the
-  path ends with), until within `rapid_pivot_tolerance_rad` (0.1 rad) with |r| below
-  `rapid_pivot_yaw_rate_radps` (0.05 rad/s); only then is the path planned, from the pose reached,
-  so the Dubins path is (nearly) the straight line to the end pose. The turn uses the shaped PID of
-  the terminal phase (heading reference rate-limited to 0.2 rad/s, integral separation, see
-  `controller.py`). After `rapid_pivot_timeout_s` the path is planned from wherever the boat is.
-  Why: at 5 m/s the printed model's yaw is heavily damped (heading loop time constant ~20 s) and
-  the 200 m Dubins circles are the tightest turns it can follow; a start heading far from the
-  bearing meant a Dubins loop of 600-1200 m whose PLOS tracking, re-planned from the current pose
-  every time the predicted end moved, degenerated into circling (measured without the pivot: 19
-  of 100 missions captured, 50 still in rapid approach at 400 s, cross-track up to 130 m;
-  captured 68 % with the initial heading within 0.5 rad of the bearing, 9 % otherwise).
-- PIVOT again when a re-plan gives a path longer than `rapid_loop_ratio` (1.5) times the straight
-  distance to its end: the stage commands zero speed through the water, so the boat first slows
-  down, then turns in place as above. Why: when the drifting target ends up abeam within a
-  turning radius (the pivot done, the boat accelerating, the current turning it), the Dubins
-  path loops, each re-plan loops again, and the boat circled for the whole 400 s (measured:
-  3 of 1000 Monte Carlo missions, seed 0, one ending 314 m from the target; run 688 now brakes
-  at 47.6 s).
-- The water velocity PLOS predicts with is updated every period (it was the estimate at the
-  start of the phase: zero, since the target's velocity is not yet estimated then), its
-  magnitude bounded by `plos_water_speed_max_mps` (1 m/s; a wrong 4.5 m/s estimate made the
-  prediction leave the finite numbers, and the run stopped on the non-finite diagnostic).
-- Re-plan from the current pose when |y_e| exceeds `replan_cross_track_m` (3 Delta = 39 m; at
-  most every `replan_interval_s`): chasing a path that far away is slower than a new one.
+Why each of these, and the Monte Carlo measurements: docs/decisions.md, "The published STT".
 """
 
 from __future__ import annotations

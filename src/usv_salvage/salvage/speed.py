@@ -1,13 +1,11 @@
 """Shaping of the speed channel in terminal tracking: reference slew limit and thrust feed-forward.
 
-Why (measured on paper-sim with Table 1 gains, see tests/test_stt.py): the speed loop of the
-Table 1 PID is slow and lightly damped on this hull (linearised at 1 m/s: natural frequency about
-0.05 rad/s, damping ratio about 0.3; a step 0 -> 0.5 m/s overshoots to 0.62 m/s after 60 s and a
-step 1 -> 0.5 m/s undershoots to 0.30 m/s). That is fine for the constant cruise of path
-following, but terminal tracking must modulate the speed within a few metres. So, in terminal
-tracking only:
-- the desired speed is slew-limited to `speed_slew_fraction` x the full-thrust acceleration
-  (paper-sim 0.12 m/s^2), a reference the boat can actually follow;
+Why: the Table 1 speed loop is slow and lightly damped on the paper's hull, fine for the
+constant cruise of path following but not for modulating the speed within a few metres
+(figures: docs/decisions.md, "Shaping the PID in terminal tracking"). So, in terminal tracking
+only:
+- the desired speed is slew-limited to `speed_slew_fraction` x the full-thrust acceleration, a
+  reference the boat can actually follow;
 - a feed-forward propeller speed that makes thrust equal drag plus m_u times the reference's
   acceleration is added to both propellers, F = X_u (u_d - u_water) + m_u du_d/dt,
   n = sign(F) sqrt(|F| / (2 (1 - t_p) k)); the deceleration part only while the boat is faster
@@ -15,8 +13,6 @@ tracking only:
   below `feedforward_min_speed_mps` (turning in place, holding). The PID then only corrects what
   the model misses; u_water is the current along the heading (drag acts on the speed through
   the water).
-With both, the moving-target prototype captured 72 of 72 start/target-course/speed cases; with
-the plain PID none converged within 250 s (the speed oscillates through the key point).
 """
 
 from __future__ import annotations

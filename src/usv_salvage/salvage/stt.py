@@ -7,26 +7,18 @@
                                                          captured for 3 s ──> HOLDING
     any phase ── no observation for lost_timeout_s ──> TARGET_LOST ── seen again ──> (by distance)
 
-- Rapid approach when the target is farther than `terminal_switch_lengths` L (10 L, paper); a
-  phase inside 10 L goes back to rapid approach only beyond `rapid_resume_lengths` L (12 L): a
-  distance oscillating around 10 L cannot make the machine chatter.
-- Addition (`brake_clearance_lengths`, 2 L): the brake also starts, before 10 L, when the
-  distance to the target minus the predicted full-reverse stopping distance (relative to the
-  target, `speed.stopping_distance_m`) falls below 2 L; the resume distance is then that brake
-  distance + 2 L. Why: the paper chooses 10 L to leave "sufficient adjustment distance" for the
-  terminal tracking, but paper-sim runs ~55 m (9 L) under full reverse from 5 m/s, so braking at
-  10 L reached the target still at 1.5-2 m/s, and the sway left over from the last turn at
-  speed (weakly damped: m_v / Y_v = 29 s) slid it sideways onto the target (measured: the hull
-  over the target in 10 of 100 missions, Monte Carlo seed 1).
-- BRAKING (full reverse, heading held by the controller) ends when the speed through the water
-  is down to `braking_exit_speed_mps`; entering terminal tracking already slow also skips it.
-- HOLDING = the target has been inside the starboard workspace semicircle for
-  `capture_confirm_s`; it is left after `release_confirm_s` outside (time hysteresis). The
-  terminal guidance keeps running while holding: HOLDING is the report that the arm can work.
-- TARGET_LOST after `lost_timeout_s` without a valid observation (the estimate is propagated with
-  the estimated velocity until then); the controller commands zero propeller speed in it.
-- With rapid approach disabled (scenario kind "target": terminal tracking only) the machine never
-  enters RAPID_APPROACH or BRAKING.
+- Rapid approach beyond `terminal_switch_lengths` L (10 L, paper); back to it from inside only
+  beyond `rapid_resume_lengths` L (12 L), so the machine cannot chatter around 10 L. An
+  addition (`brake_clearance_lengths`): the brake also starts before 10 L when the distance minus
+  the predicted full-reverse stopping distance (`speed.stopping_distance_m`) falls below that
+  many L; the resume distance is then that brake distance + the same margin.
+- BRAKING (full reverse) ends at `braking_exit_speed_mps` through the water; entering terminal
+  tracking already slow skips it.
+- HOLDING = inside the starboard workspace semicircle for `capture_confirm_s`, left after
+  `release_confirm_s` outside; the terminal guidance keeps running (HOLDING reports that the arm
+  can work). TARGET_LOST: zero propeller speed. With rapid approach disabled (scenario kind
+  "target") RAPID_APPROACH and BRAKING are never entered.
+Why, and the measurements: docs/decisions.md, "The published STT".
 """
 
 from __future__ import annotations

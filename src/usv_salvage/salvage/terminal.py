@@ -3,111 +3,29 @@
 `TerminalGuidance.update` turns the target estimate into a desired heading and a desired speed
 over ground (or a full-reverse brake request); the controller around it runs the PID.
 
-Frames: a floating target drifts with the water. The guidance works relative to the target:
-speeds below are "through the water" u_w = u - w . h (w = water velocity estimate, h = the unit
-heading vector), and the choice between the stationary and the moving logic is made on the
-target's velocity *relative to the water*, v_rel = v_t - w:
-- `water_velocity_model = "target_drift"` (default): w = the target's estimated velocity (a
-  floating salvage target moves with the current, section 2.1), so v_rel = 0 and a drifting
-  target is tracked with the stationary logic in the water frame (where it is stationary);
-- `"none"`: w = 0, the paper's simulation (its USV model has no current): a target moving over
-  ground is a moving target.
-Why: with the USV drifting in the same current as the target, the relative geometry is that of
-a stationary target; the moving-target law, which waits for the target when the USV is ahead of
-the key point, then waits forever (measured: 84 of 192 co-drifting prototype cases failed).
+Frames: the guidance works relative to the target, on speeds through the water u_w = u - w . h
+(w = water velocity estimate, h = unit heading vector), and picks the stationary or the moving
+logic on the target's velocity relative to the water, v_rel = v_t - w. `water_velocity_model`
+"target_drift" (default): w = the target's estimated velocity, so a floating target drifting
+with the current is tracked with the stationary logic; "none": w = 0 (the paper's simulation).
 
 Stationary logic (eq. 18, Fig. 7), stages ALIGN -> APPROACH -> BRAKE -> HOLD:
-- ALIGN: first settle (hold the heading, zero speed through the water) until the boat's velocity
-  through the water is below `settle_speed_mps` (or `settle_timeout_s` passed): after a brake the
-  boat still slides sideways, and turning in place swings that onto the bow axis, backwards,
-  where the printed model is yaw-unstable (measured: 0.4 m/s sway after the mission's brake ->
-  a 2 rad/s spin). Then heading of eq. 18, zero speed through the water, until
-  |psi~| < threshold_psi (0.05 rad)
-  *and stable*: decision: for `heading_stable_time_s` (3 s) continuously with |r| below
-  `yaw_rate_stable_radps` (0.02 rad/s).
-- APPROACH at `approach_speed_mps` (1 m/s) relative to the target. The controller's integrators
-  are reset on entry: the heading integral built up while turning in place (where differential
-  thrust is ~10x weaker than at cruise propeller speed) otherwise kicks the heading by 0.08 rad
-  when the propellers spin up (measured), and the boat then passes the circle 1.3 m outside.
-  Back to ALIGN if |psi~| exceeds 10 x threshold_psi (the target moved).
-- BRAKE: full reverse (both propellers at -n_max, as the paper says) until the speed through
-  the water <= 0, triggered by the first of: l_t - R_s <= 0.1 b (the paper's rule); the distance
-  to the tangent point along the heading falls to the predicted full-reverse stopping distance
-  (decision, `brake_on_stopping_distance`: measured on paper-sim, the boat runs 4.3-5.8 m from
-  1 m/s under full reverse because the propellers need 3.5 s to reverse, so the paper's 0.15 m
-  window alone stops it 3-5 m past the tangent point, at 6.3-6.8 m from the target, outside
-  the 6.25 m workspace); the range rate turning positive inside the workspace radius (the
-  closest point is passed). The brake is released when the speed through the water, or the
-  speed predicted for when the released propellers have spun back to zero
-  (`speed.speed_after_release_mps`), is down to zero: releasing at u = 0 leaves the boat backing
-  at 0.24 m/s (measured), where the printed model is close to yaw-unstable.
-- HOLD (decision; the paper stops there): keep the heading at which the brake started and creep
-  along it, u_w = clamp(k_hold x_b, -reverse_max, hold_max), x_b = the target's body-forward
-  offset (zero when the brake stopped the boat abeam of the target, as it does). Reverse is
-  capped at 0.1 m/s because the printed model is yaw-unstable below -0.2 m/s. Back to ALIGN
-  after `reapproach_time_s` with the target outside the starboard workspace. (A hold heading
-  that follows the auxiliary circle was tried and rejected: with the slow Table 1 speed loop
-  the boat never quite stops and orbits the target.)
-- Weathervaning in HOLD (an addition, `weathervane_*`): a target with leeway (wind on the object)
-  drifts through the water, across the hull as often as along it, and a fixed hold heading lets
-  it slide out of the starboard semicircle. The hold heading turns at
-  gain x (the target's lateral drift through the water, low-passed over `weathervane_filter_s`,
-  minus `weathervane_deadband_mps`), at most `weathervane_rate_max_radps`, so the hull comes round
-  to lie along the drift. The drift is the target's lateral velocity relative to the boat plus
-  the boat's own sway through the water (`track_sway`, the model's sway row). Measured on the
-  shipped Monte Carlo ranges (leeway 0-0.1 m/s), 100 runs, without -> with it: seed 0 86 -> 94
-  captured, seed 1 86 -> 90 (before REPOSITION and the present keep-out settings: 73 -> 87 on
-  seed 0, and 91 with no deadband). The 0.01 m/s deadband: on the experiment boat, whose
-  hydrodynamics are estimated, the sway estimate's error alone reads as ~0.01 m/s of drift and
-  turned the hold heading for nothing (final distance 0.93 -> 1.36 m in `experiment`).
-
-- REPOSITION (an addition, `hold_reposition`): a sideways step out of HOLD. The boat cannot
-  move sideways, and nothing in HOLD controls the target's abeam distance, which drifts with the
-  sway left from braking, the leeway and the weathervaning's lag until the target leaves the
-  workspace (measured: 13 of 100 Monte Carlo missions captured and lost again, seed 0). The
-  abeam band is [b/2 + `hold_hull_clearance_m`, R - `hold_reach_margin_fraction` (R - b/2)]
-  (R = workspace radius; paper-sim [0.85, 5.43] m). When the target has been abeam (in the hold
-  frame) beyond its far edge for `reposition_confirm_s`, the boat turns in place by
-  `reposition_tilt_rad` (0.5 rad) towards the target's side (bow towards it when the target is
-  ahead of the beam, stern when behind) and moves along that heading, forwards or backwards
-  respectively, until the abeam distance is within `reposition_tolerance_m` of the band's
-  middle; then HOLD resumes with the same hold heading and its creep brings the target back
-  abeam. A target too close is left to the keep-out (see `_reposition_transitions`). Measured
-  with the earlier keep-out settings (10 s, 0.5 m/s), 100 missions, seed 0: captured 87 -> 90
-  (seeds 1 and 2: 91 and 95 with it), hull overlaps unchanged (2; 3 and 4 on seeds 1 and 2: a
-  target closing sideways at 0.15 m/s is faster than the boat can step).
-
-Keep-out (decision, a safety layer the paper does not have): whatever the stage, when the
-target's straight-line track relative to the hull over `keepout_horizon_s` (20 s) comes within
-`keepout_margin_m` (1 m, at most a quarter of the gap between hull side and auxiliary circle) of
-the L x b rectangle while closing on it, the speed is overridden by whichever of
-{+evade, 0, -reverse_max} through the water keeps the largest clearance, at the heading the
-evasion started with. It does not make a TPNR boat able to dodge a target coming at it faster
-than it can move along its own axis; it removes most of the slow closing drift (weakly damped
-sway after braking: time constant m_v / Y_v = 29 s). Measured on a batch of 96 runs (8 target
-courses x 3 speeds 0.2/0.5/1 m/s x 4 starts 6-40 m away, 250 s): co-drifting target (USV
-starting at rest over ground, i.e. sliding through the water): 93 captured, hull passes in 7
-runs (15 without the keep-out); moving target (no current): 90 captured (the six others are
-0.2 m/s targets not converged within 250 s), hull passes in 11 runs (22 without), all but one
-with a 1 m/s target or a start 6 m from it (those figures with a 10 s horizon and 0.5 m/s
-evasion). With drop-outs, outliers and leeway in the Monte Carlo missions, the hull passed over
-the target in 32 of 1000 (seed 0), all in HOLD, the target closing sideways at 0.15-0.2 m/s from
-1.5-2 m abeam: too late to see at 10 s and too slow to clear at 0.5 m/s. With 20 s and 1 m/s:
-2 of those 32 (captured 25 of them either way); 100 missions, seeds 0 / 1: overlaps 2 -> 0 and
-3 -> 1, captured 90 -> 94 and 91 -> 90. There is no collision avoidance beyond this.
-
-Moving logic (eqs. 19-20): key point from the relative velocity's course, heading to the aim
-point of `keypoint.moving_aim_point`, speed
+- ALIGN: settle (zero speed through the water), then turn to the eq. 18 heading until it is
+  within threshold_psi and stable (`heading_stable_time_s`, `yaw_rate_stable_radps`);
+- APPROACH at `approach_speed_mps` relative to the target, PID integrators reset on entry;
+- BRAKE: full reverse, from the paper's l_t - R_s <= 0.1 b rule, the predicted stopping distance
+  or a positive range rate inside the workspace, until the speed after release is zero;
+- HOLD (an addition): creep along the brake heading towards the target's body-forward offset,
+  the heading weathervaned towards the target's leeway (`weathervane_*`), with REPOSITION, a
+  sideways step when the target drifts out of the abeam band (`hold_reposition`).
+Keep-out (an addition, every stage): a target whose track relative to the hull over
+`keepout_horizon_s` comes within `keepout_margin_m` of the L x b rectangle overrides the speed
+with whichever of {+evade, 0, -reverse_max} keeps the largest clearance.
+Moving logic (eqs. 19-20): heading to `keypoint.moving_aim_point`, speed
     u_d = k_barrier(psi~) (v_t . h_d + sat(k_pt d~ + k_it int d~, +-closing_max))
-- the target-velocity feed-forward v_t . h_d (decision, `target_feedforward`): without it the
-  integral must build the whole target speed and winds up on the way in (measured: the paper's
-  form with k_it = 0.01 overshoots the key point by 20 m and loops);
-- conditional integration (anti-windup): the integral only runs while neither the saturation
-  nor the clamp of u_d is active;
-- gains k_pt = 0.1 1/s, k_it = 0.002 1/s^2, closing speed 1 m/s, lookahead 6 m: chosen on a
-  prototype batch of 72 cases (8 target courses x 3 speeds 0.2/0.5/1.0 m/s x 3 starts), where
-  they captured all 72 (k_pt 0.05: 72; 0.2: 71; lookahead 10 m: 70); the Fig. 17 scenario was
-  not used to choose them. The final implementation on the 96-run batch: see Keep-out above.
+with conditional integration (anti-windup).
+
+Why each of these, what was tried and the measurements: docs/decisions.md, "The published STT".
 """
 
 from __future__ import annotations

@@ -1,10 +1,9 @@
 """Start-up of the salvage controllers: compile every kernel `update` can reach before the
 first control period (both `PaperSalvageController` and `PredictiveSalvageController`).
 
-Numba compiles a kernel on its first call (or loads it from the on-disk cache, a few ms each).
-Left to the control loop, the first rapid-approach periods compiled the path, guidance and PLOS
-prediction kernels inside `update` (measured with an empty cache: one call took 340 ms, three
-missed 10 Hz deadlines). So the construction runs throwaway copies of the controller (same
+Numba compiles a kernel on its first call (or loads it from the on-disk cache, a few ms each);
+left to the control loop, that would be paid inside `update` (docs/decisions.md, "Start-up:
+compile in the construction"). So the construction runs throwaway copies of the controller (same
 vessel, gains, guidance law and parameters) in closed loop with the package's vessel model
 through two short synthetic missions that pass every phase and stage:
   A. a drifting target 1.5 x the rapid-resume distance away, abeam, in a current: pivot, rapid

@@ -21,9 +21,8 @@ Penalties (finite, never NaN, never an exception that stops the study):
 - "not_held": a signal is farther than hold_band_fraction * |step| (default 10 %) from its desired
   value somewhere in the last hold_window_s (default 10 s) of the trace; `penalty` is added. Eq. 24
   looks only T_w = 5 s past the first arrival, so without this check a speed loop that overshoots
-  through the band and then limit-cycles for ever (found by the optimiser on a first version:
-  k_vi at its upper bound, u oscillating 0.65-1.29 m/s with a 20 s period) scores better than
-  Table 1. A signal that passes through its set point without staying has not reached it.
+  through the band and then limit-cycles for ever scores better than Table 1 (docs/decisions.md,
+  "The tuning objective also asks that the step is held").
 - "saturated": a propeller command is at +-n_max at every control step (bang-bang the whole run);
   `penalty` is added.
 - "diverged": the simulation failed (non-finite state or command). J_c = penalty + J_rest, where

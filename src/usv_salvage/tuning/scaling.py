@@ -13,9 +13,8 @@ a [boat_relative] section is written in the boat's own units, resolved for each 
   (per-sample at the 0.1 s reference period of `controller`) scale with 0.1 s / T, derivative
   gains with T. Bounds and the start are given in these units (dimensionless K), and the gains
   are K x scale.
-Measured (docs/decisions.md, "Tuning scaled to the boat"): Table 1 on paper-sim and the tuned
-gains of small-boat, which differ up to 20x in absolute terms, lie within 3-20x of each other in
-these units, inside the packaged bounds.
+How well this puts different boats' gains on one scale: docs/decisions.md, "Tuning scaled to the
+boat".
 """
 
 from __future__ import annotations
