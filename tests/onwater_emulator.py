@@ -529,7 +529,8 @@ class EmulatorProcess:
 
 def main(argv=None) -> int:
     """A desk demo and the README's replay figure: the companion against the lockstep emulator
-    (paper-sim, a target drifting with a 0.2 m/s current), writing a flight log.
+    (paper-sim, a target drifting with a 0.2 m/s current; the boat's controller unless
+    --controller), writing a flight log.
 
         python tests/onwater_emulator.py run.mcap --output guided --duration-s 150
         usv-salvage replay run.mcap
@@ -547,8 +548,9 @@ def main(argv=None) -> int:
     ap.add_argument("--output", choices=("guided", "thrust"), default="guided")
     ap.add_argument("--duration-s", type=float, default=150.0)
     ap.add_argument("--boat", default="paper-sim")
+    ap.add_argument("--controller", choices=("predictive", "paper"), default=None)
     args = ap.parse_args(argv)
-    boat = load_companion_boat(args.boat)
+    boat = load_companion_boat(args.boat, args.controller)
     current = Environment.from_current(0.2, _m.pi / 4)
     target = TargetMotion(30.0, 12.0, current.current_x_mps, current.current_y_mps)
     world = LockstepWorld(boat.vessel, target, initial=VesselState(), environment=current,
@@ -557,8 +559,10 @@ def main(argv=None) -> int:
                      log_path=args.log, clock=world.clock)
     s = comp.run(args.duration_s)
     fig = capture_figures(world.track(), boat.salvage.workspace_radius_m)
-    print(f"{s.cycles} periods; ground truth: first capture {fig.first_capture_s:.1f} s, final distance "
-          f"{fig.final_distance_m:.2f} m, captured at the end: {fig.captured_at_end}; log: {args.log}")
+    first = "none" if fig.first_capture_s is None else f"{fig.first_capture_s:.1f} s"
+    print(f"{s.cycles} periods ({boat.controller} controller); ground truth: first capture {first}, "
+          f"final distance {fig.final_distance_m:.2f} m, captured at the end: {fig.captured_at_end}; "
+          f"log: {args.log}")
     return 0
 
 

@@ -171,7 +171,7 @@ def main() -> None:
     op = comp = sender = None
     try:
         datum = Datum(*HOME)
-        boat = load_companion_boat(a["boat"]) if a.get("boat") else None
+        boat = load_companion_boat(a["boat"], a.get("controller")) if a.get("boat") else None
         target0 = datum.to_local(*datum.to_geodetic(a.get("x0", 0.0), a.get("y0", 0.0)))  # given by lat/lon
         t_ref = {"t0": None}
 
@@ -187,6 +187,8 @@ def main() -> None:
                "--output", a["output"], "--time-scale", str(speedup),
                "--duration-s", str(a["duration_s"]), f"--datum={HOME[0]},{HOME[1]}", "--json", "--quiet"]
         cmd += ["--boat", str(a["boat"])] if a.get("boat") else ["--n-max-rps", str(a["n_max_rps"])]
+        if a.get("controller"):
+            cmd += ["--controller", a["controller"]]
         if a.get("autopilot"):
             cmd += ["--autopilot", a["autopilot"]]
         if a.get("log"):
@@ -198,15 +200,17 @@ def main() -> None:
             port = free_udp_port()
             cmd += ["--target", f"udp:127.0.0.1:{port}"]
         time.sleep(0.3)
-        comp = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         op = Operator("tcp:127.0.0.1:5762", datum)
         for msg_id, hz in ((33, 10), (30, 10), (65, 25), (36, 25), (193, 2)):
             op.request(msg_id, hz)
+        # the operator sets the boat's parameters before the companion starts (which reads them once,
+        # as soon as it sees the autopilot: a fast warm-up would otherwise read the defaults)
+        out["params_set"] = {name: op.set_param(name, value) for name, value in a.get("params", {}).items()}
+        comp = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         end = time.monotonic() + 60
         while not op.ekf_ok and time.monotonic() < end:
             time.sleep(0.05)
         out["boot_wall_s"] = round(time.monotonic() - wall0, 2)
-        out["params_set"] = {name: op.set_param(name, value) for name, value in a.get("params", {}).items()}
         out["params_set"]["SIM_SPEEDUP"] = op.set_param("SIM_SPEEDUP", speedup)
         if port is not None:
             sender = PerceptionSender(port, lambda: op.pose, target_xy, 0.1 / speedup)
@@ -247,7 +251,8 @@ def main() -> None:
             out["captured_at_end"] = fig.captured_at_end
             out["min_distance_m"] = min(math.hypot(t[4] - t[1], t[5] - t[2]) for t in track)
         if a.get("log") and os.path.exists(a["log"]):
-            _meta, cycles, _other = read_log(a["log"])
+            meta, cycles, _other = read_log(a["log"])
+            out["controller"] = meta.get("controller")
             outs = [c["outputs"] for c in cycles]
             released = [o for o in outs if o["state"] == "released"]
             out["released_commands"] = [o["command"].get("kind", "none") for o in released[:5]]

@@ -23,7 +23,8 @@ from usv_salvage.onwater.clock import SteppedClock
 from usv_salvage.sim import Environment, TargetMotion
 from usv_salvage.types import VesselState
 
-BOAT = load_companion_boat("paper-sim")
+BOAT = load_companion_boat("paper-sim")  # the predictive controller, the package's default
+PAPER = load_companion_boat("paper-sim", "paper")  # the published STT
 CURRENT = Environment.from_current(0.2, math.pi / 4)
 TARGET = TargetMotion(30.0, 12.0, CURRENT.current_x_mps, CURRENT.current_y_mps)
 PERIOD_S = 0.1
@@ -63,15 +64,18 @@ def every_period_commanded(times, t0, t1, period=PERIOD_S):
     return bins >= set(range(first, last))
 
 
-@pytest.mark.parametrize("output", ["guided", "thrust"])
-def test_capture_of_a_drifting_target_through_mavlink(output, tmp_path):
-    m = Mission(output, tmp_path)
+@pytest.mark.parametrize("output,boat", [("guided", BOAT), ("thrust", BOAT), ("guided", PAPER)],
+                         ids=["guided", "thrust", "guided-paper"])
+def test_capture_of_a_drifting_target_through_mavlink(output, boat, tmp_path):
+    """The boat's controller (paper-sim: the predictive one; `--controller paper`: the published
+    STT) captures through MAVLink in both output modes, and the log replays exactly."""
+    m = Mission(output, tmp_path, boat=boat)
     summary = m.run(150.0)
-    fig = capture_figures(m.world.track(), BOAT.salvage.workspace_radius_m)
-    print(f"\n{output}: first capture {fig.first_capture_s} s, final distance {fig.final_distance_m:.2f} m, "
-          f"{summary.cycles} periods")
+    fig = capture_figures(m.world.track(), boat.salvage.workspace_radius_m)
+    print(f"\n{output} ({boat.controller}): first capture {fig.first_capture_s} s, final distance "
+          f"{fig.final_distance_m:.2f} m, {summary.cycles} periods")
     assert fig.first_capture_s is not None and fig.captured_at_end
-    assert fig.final_distance_m < BOAT.salvage.workspace_radius_m
+    assert fig.final_distance_m < boat.salvage.workspace_radius_m
     # every period ran, on time (simulated clock), and each engaged one reached the autopilot
     assert summary.cycles == 1500 and summary.missed_deadlines == 0
     engaged = m.first(lambda i, o: o.state == "active")
@@ -82,6 +86,7 @@ def test_capture_of_a_drifting_target_through_mavlink(output, tmp_path):
     # replay reproduces every recorded output (commands, phase, diagnostics) exactly
     report, result = replay_log(m.log)
     assert report.identical, report.first_mismatch
+    assert report.controller == boat.controller and report.settings_difference is None
     assert report.cycles == summary.cycles and report.controller_cycles > 0
     assert "holding" in report.phases and len(result) > 0
 

@@ -8,7 +8,11 @@ Timing: SITL boots at 20x until its EKF has a position, then runs `SPEEDUP` time
 real time, and the companion (`usv-salvage mavlink`, its own process, as a user runs it) at the
 same `--time-scale`: one 0.1 s control period is 25 ms of wall time, which a loaded 2-core
 machine keeps (figures in docs/decisions.md, "SITL tests"; each test prints the companion's own
-deadline and work figures). The assertions are about behaviour, never about wall time."""
+deadline and work figures). The assertions are about behaviour, never about wall time.
+
+The salvage controller is the boat's (paper-sim: the predictive one); env
+USV_SALVAGE_SITL_CONTROLLER=paper (or predictive) passes `--controller` to the companion of the
+guided and thrust tests, to fly the published STT on SITL without doubling the tests' time."""
 
 from __future__ import annotations
 
@@ -56,6 +60,7 @@ pytestmark = [
     pytest.mark.skipif(FOUND is None, reason="no ArduPilot Rover SITL binary (set USV_SALVAGE_ARDUROVER)"),
     pytest.mark.skipif(FOUND is not None and NS is not None, reason=str(NS)),
 ]
+CONTROLLER = os.environ.get("USV_SALVAGE_SITL_CONTROLLER") or None
 # what the README's "On the water" tells the operator to set for thrust mode
 THRUST_PARAMS = {"MOT_SLEWRATE": 0}
 
@@ -73,6 +78,7 @@ def run_sitl(tmp_path, **args) -> dict:
         "drift_mps": 0.1,
         "duration_s": 130.0,
         "log": str(log),
+        **({"controller": CONTROLLER} if CONTROLLER and "trial" not in args else {}),
         **args,
     }
     driver = Path(__file__).with_name("onwater_sitl_driver.py")
@@ -104,6 +110,7 @@ def run_sitl(tmp_path, **args) -> dict:
 def test_sitl_guided_capture_of_a_drifting_target(tmp_path):
     out = run_sitl(tmp_path, output="guided")
     s = out["summary"]
+    assert out["controller"] == (CONTROLLER or "predictive"), out  # the log names what flew
     assert "active" in out["states"] and "released" not in out["states"]
     assert s["commands"].get("set_position_target_local_ned", 0) > 1000
     assert out["first_capture_s"] is not None, out

@@ -7,6 +7,12 @@ import sys
 from pathlib import Path
 
 MAVLINK_EPILOG = """\
+Controller: the boat's, chosen as in every mission of the package: the predictive mission
+controller (MissionSettings from the boat's [salvage]) unless [salvage] says
+controller = "paper" (the published STT with SalvageParams and the boat's gains);
+--controller overrides the boat file. The flight log records which one ran, with its settings.
+The predictive controller plans with its own inner loop: thrust is its natural output (in guided
+mode the autopilot's loops track its references; see the README's "On the water").
 Output modes:
   guided  GUIDED mode; SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED, type_mask 0x9C7) every period
           with the controller's desired heading as yaw and its desired speed as signed vx
@@ -54,6 +60,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="boat preset (paper-sim, small-boat, ...) or a directory with boat.toml written by "
         "`usv-salvage onboard` (its optional [autopilot] section gives the thrust calibration); "
         "not needed for --trial with --n-max-rps",
+    )
+    p.add_argument(
+        "--controller",
+        choices=("predictive", "paper"),
+        default=None,
+        help="the salvage controller: predictive (the package's default) or paper (the published "
+        "STT); default: the boat's [salvage] controller, predictive when it names none",
     )
     p.add_argument(
         "--autopilot",
@@ -178,6 +191,9 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
     from usv_salvage.onwater.trial import TrialPlan
 
     if args.trial is not None:
+        if args.controller is not None:
+            raise ParameterError("controller", args.controller, "no --controller with --trial (a trial "
+                                 "plays its plan, no salvage controller)", "--trial")
         if args.log_csv is None:
             raise ParameterError("log-csv", None, "a file for the identification log (--log-csv LOG.csv)",
                                  "--trial")
@@ -200,7 +216,7 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
         raise ParameterError("n-max-rps", args.n_max_rps, "only without --boat (the boat gives n_max)",
                              "mavlink")
     else:
-        boat = load_companion_boat(args.boat)
+        boat = load_companion_boat(args.boat, args.controller)
     if args.autopilot is not None:
         boat = with_autopilot(boat, read_autopilot_file(args.autopilot))
     trial = TrialPlan.from_csv(args.trial) if args.trial is not None else None
@@ -257,10 +273,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print_json(d)
     else:
         verdict = "reproduced exactly" if report.identical else f"{report.mismatches} periods DIFFER"
+        ctrl = f"the {report.controller} controller" if report.controller else "the controller"
         print(
-            f"{report.cycles} periods ({report.controller_cycles} with the controller, {report.commands} "
+            f"{report.cycles} periods ({report.controller_cycles} with {ctrl}, {report.commands} "
             f"commands): {verdict}"
         )
+        if report.settings_difference:
+            print(f"settings differ: {report.settings_difference}")
         if report.first_mismatch:
             print(f"first difference: {report.first_mismatch}")
         for key in ("first_capture_s", "final_distance_m", "figure"):

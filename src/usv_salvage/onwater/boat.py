@@ -1,8 +1,11 @@
 """`--boat`: a boat configuration (`usv_salvage.boat.load_boat`: a preset name such as
 `paper-sim` or `small-boat`, a directory written by `usv-salvage onboard`, or a boat.toml)
--> what the companion needs: the vessel model, its gains, the salvage settings and the
-optional `[autopilot]` thrust calibration (`AutopilotConfig`; defaults when the section is
-absent). `--autopilot FILE` (a TOML file with an `[autopilot]` table) replaces that section, so
+-> what the companion needs: the vessel model, its gains, the salvage controller and its
+settings, and the optional `[autopilot]` thrust calibration (`AutopilotConfig`; defaults when
+the section is absent). The controller is chosen as everywhere else in the package
+(`SalvageController.from_boat`): the predictive one (`MissionSettings`) unless `[salvage]`
+says `controller = "paper"` (the published STT: `SalvageParams` and the gains); `--controller`
+overrides the file. `--autopilot FILE` (a TOML file with an `[autopilot]` table) replaces that section, so
 an ESC calibration can live beside a boat identified later. An identification trial comes before
 there is a boat model: `trial_boat(n_max_rps, autopilot)` is all it needs. Every bad value is an
 error naming the file and the field.
@@ -12,27 +15,44 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from usv_salvage.boat import BoatConfig, load_boat
 from usv_salvage.errors import ParameterError, ScenarioError
 from usv_salvage.onwater.autopilot import AutopilotConfig
 from usv_salvage.params import ControllerGains
-from usv_salvage.salvage import SalvageParams
+from usv_salvage.salvage import MissionSettings, SalvageParams
 from usv_salvage.vessels import Vessel
+
+# the salvage controllers the companion flies, and the settings class each takes
+CONTROLLERS = {"predictive": MissionSettings, "paper": SalvageParams}
 
 
 @dataclass(frozen=True)
 class CompanionBoat:
-    """What the companion runs with. `vessel`, `gains` and `salvage` are None only for a trial
-    boat (`trial_boat`), which then gives `trial_n_max_rps`."""
+    """What the companion runs with. `controller` names the salvage controller and `salvage`
+    holds its settings: `MissionSettings` for "predictive" (the default), `SalvageParams` for
+    "paper" (which also flies with `gains`). `vessel`, `gains` and `salvage` are None only for
+    a trial boat (`trial_boat`), which then gives `trial_n_max_rps`."""
 
     name: str
     vessel: Vessel | None
     gains: ControllerGains | None
-    salvage: SalvageParams | None
+    salvage: MissionSettings | SalvageParams | None
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     source: str = ""
     trial_n_max_rps: float | None = None
+    controller: str = "predictive"
+
+    def __post_init__(self) -> None:
+        where = self.source or self.name or "companion"
+        if self.controller not in CONTROLLERS:
+            raise ParameterError("controller", self.controller, f"one of {list(CONTROLLERS)}", where)
+        expected = CONTROLLERS[self.controller]
+        if self.salvage is not None and not isinstance(self.salvage, expected):
+            raise ParameterError("salvage", type(self.salvage).__name__,
+                                 f"a {expected.__name__} (the settings of controller "
+                                 f"'{self.controller}')", where)
 
     @property
     def n_max_rps(self) -> float:
@@ -77,27 +97,65 @@ def with_autopilot(boat: CompanionBoat, autopilot: AutopilotConfig) -> Companion
     return dataclasses.replace(boat, autopilot=autopilot)
 
 
-def companion_boat_from_config(cfg: BoatConfig) -> CompanionBoat:
-    """A `BoatConfig` -> `CompanionBoat` ([salvage] and [autopilot] validated here)."""
-    source = cfg.source or cfg.name
+def settings_hint(controller: Any, key: str) -> str:
+    """When `key` is not a field of `controller`'s settings but of the other controller's, the
+    likely mistake named (' (it is a SalvageParams field: controller = "paper" takes it)'),
+    else ''."""
+    chosen = CONTROLLERS.get(controller) if isinstance(controller, str) else None
+    if chosen is None or key in chosen.field_names():
+        return ""
+    for choice, cls in CONTROLLERS.items():
+        if key in cls.field_names():
+            return f" (it is a {cls.__name__} field: controller = \"{choice}\" takes it)"
+    return ""
+
+
+def _salvage_settings(cfg: BoatConfig, source: str) -> tuple[str, MissionSettings | SalvageParams]:
+    """The boat's controller and its settings, through the package's own loader
+    (`SalvageController.from_boat`, built without compiling): the same choice, the same checks
+    against the vessel, the same errors as a simulated mission on this boat."""
+    from usv_salvage.salvage import PredictiveSalvageController
+
     try:
-        salvage = SalvageParams.from_mapping(cfg.salvage)
+        ctrl = PredictiveSalvageController.from_boat(cfg, warm_up=False)
     except ParameterError as exc:
-        raise ScenarioError(
-            source, f"salvage.{exc.field}", f"{exc.value!r}: expected {exc.expected}"
-        ) from None
+        name = exc.field if exc.field.startswith("salvage.") else f"salvage.{exc.field}"
+        expected = exc.expected + settings_hint(cfg.salvage.get("controller", "predictive"),
+                                                name.removeprefix("salvage."))
+        raise ScenarioError(source, name, f"{exc.value!r}: expected {expected}") from None
+    if isinstance(ctrl, PredictiveSalvageController):
+        return "predictive", ctrl.settings
+    return "paper", ctrl.params
+
+
+def companion_boat_from_config(cfg: BoatConfig, controller: str | None = None) -> CompanionBoat:
+    """A `BoatConfig` -> `CompanionBoat` ([salvage] and [autopilot] validated here). `controller`
+    ("predictive" or "paper", e.g. from `--controller`) replaces the file's `[salvage] controller`."""
+    import dataclasses
+
+    source = cfg.source or cfg.name
+    if controller is not None:
+        if controller not in CONTROLLERS:
+            raise ParameterError("controller", controller, f"one of {list(CONTROLLERS)}", "companion")
+        cfg = dataclasses.replace(cfg, salvage={**cfg.salvage, "controller": controller})
+    choice, salvage = _salvage_settings(cfg, source)
     try:
         autopilot = AutopilotConfig.from_mapping(cfg.sections.get("autopilot"))
     except ParameterError as exc:
         raise ScenarioError(
             source, f"autopilot.{exc.field}", f"{exc.value!r}: expected {exc.expected}"
         ) from None
-    return CompanionBoat(cfg.name, cfg.vessel, cfg.gains, salvage, autopilot, source)
+    return CompanionBoat(cfg.name, cfg.vessel, cfg.gains, salvage, autopilot, source, controller=choice)
 
 
-def load_companion_boat(spec: str | Path | BoatConfig | CompanionBoat) -> CompanionBoat:
-    """Resolve `--boat` (a CompanionBoat passes through)."""
+def load_companion_boat(
+    spec: str | Path | BoatConfig | CompanionBoat, controller: str | None = None
+) -> CompanionBoat:
+    """Resolve `--boat` (a CompanionBoat passes through, unless `controller` asks for another)."""
     if isinstance(spec, CompanionBoat):
-        return spec
-    return companion_boat_from_config(load_boat(spec))
+        if controller is None or controller == spec.controller:
+            return spec
+        raise ParameterError("controller", controller, f"'{spec.controller}', the controller this "
+                             "CompanionBoat was built for (load the boat configuration again)", "companion")
+    return companion_boat_from_config(load_boat(spec), controller)
 

@@ -7,8 +7,11 @@ a run cut short keeps all but its last chunk. Messages are JSON (`jsonschema` sc
 float repr round-trips exactly, which `replay` relies on.
 
 Topics:
-- `/usv_salvage/meta` (once): boat, vessel, gains, salvage and autopilot settings, companion
-  settings, controller class, datum, versions -- everything replay needs to rebuild the core.
+- `/usv_salvage/meta` (once): boat, vessel, gains, autopilot calibration, companion settings,
+  datum, versions, and the controller: `controller` (predictive | paper), its settings in
+  `salvage` (`MissionSettings` / `SalvageParams`), `controller_class`, `controller_dt_s` and,
+  for the predictive one, `derived_settings` -- everything replay needs to rebuild the core.
+  Format 1 logs (no `controller`) flew the published STT with `SalvageParams`.
 - `/usv_salvage/cycle`: per period, `inputs` (`core.CycleInputs`), `outputs`
   (`core.CycleOutputs`), and `io` (what was received and sent: observation, ages, counters,
   deadline figures). Only `inputs` feed the replay; `outputs` are what it must reproduce.
@@ -25,6 +28,7 @@ from typing import Any
 
 from usv_salvage.errors import ScenarioError
 
+FORMAT = "usv-salvage flight log 2"  # 1: before the controller was named (always the published STT)
 CYCLE_TOPIC = "/usv_salvage/cycle"
 META_TOPIC = "/usv_salvage/meta"
 _TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}

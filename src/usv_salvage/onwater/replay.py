@@ -4,13 +4,15 @@ on every recorded period's inputs, and compare what it decides with what was rec
 The core (state machine, failsafes, controller, command mapping) is a pure function of its
 inputs (`core.py`), so the comparison is exact: the JSON of every replayed output must equal
 the recorded one, float for float. A difference means the code, the configuration or the
-controller is not what ran on the water. `replay_log` also turns the log into a `SimResult`
-(own state, commands, phases, the observed target) for the mission figure.
+controller is not what ran on the water. The controller is the one the log names (`controller`
+with its settings in `salvage`; a log without it, format 1, flew the published STT), and a
+predictive controller's derived settings are compared with the recorded ones by name.
+`replay_log` also turns the log into a `SimResult` (own state, commands, phases, the observed
+target) for the mission figure.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,16 +20,24 @@ from typing import Any
 
 import numpy as np
 
+from usv_salvage.errors import ParameterError, ScenarioError
 from usv_salvage.onwater.autopilot import AutopilotConfig
-from usv_salvage.onwater.boat import CompanionBoat, trial_boat
+from usv_salvage.onwater.boat import CONTROLLERS, CompanionBoat, settings_hint, trial_boat
 from usv_salvage.onwater.core import CompanionCore, CompanionSettings, CycleInputs
-from usv_salvage.onwater.recorder import dumps, read_log
-from usv_salvage.onwater.runner import controller_factory_for
+from usv_salvage.onwater.recorder import FORMAT, dumps, read_log
+from usv_salvage.onwater.runner import controller_factory_for, controller_meta
 from usv_salvage.onwater.trial import TrialPlan
 from usv_salvage.params import ControllerGains
 from usv_salvage.salvage import SalvageParams
 from usv_salvage.sim.result import SimResult
 from usv_salvage.vessels import vessel_from_mapping
+
+FORMAT1 = "usv-salvage flight log 1"  # no `controller` in the meta: it could only fly the published STT
+FORMATS = (FORMAT1, FORMAT)
+FORMAT1_CLASSES = (
+    "usv_salvage.salvage.controller.SalvageController",
+    "usv_salvage.onwater.trial.TrialController",
+)
 
 
 @dataclass
@@ -39,10 +49,12 @@ class ReplayReport:
     first_mismatch: dict[str, Any] | None = None
     phases: dict[str, int] = field(default_factory=dict)
     states: dict[str, int] = field(default_factory=dict)
+    controller: str = ""
+    settings_difference: str | None = None  # a derived setting that is not what was recorded
 
     @property
     def identical(self) -> bool:
-        return self.cycles > 0 and self.mismatches == 0
+        return self.cycles > 0 and self.mismatches == 0 and self.settings_difference is None
 
     def to_dict(self) -> dict[str, Any]:
         d = dict(self.__dict__)
@@ -50,22 +62,113 @@ class ReplayReport:
         return d
 
 
+def log_controller(meta: dict[str, Any]) -> str | None:
+    """The controller a log names: `controller` (format 2; None for a trial before the boat had a
+    model), else the published STT (format 1, whose `controller_class` must then be it or the
+    trial player)."""
+    fmt = meta.get("format")
+    if fmt not in FORMATS:
+        raise ParameterError("format", fmt, f"one of {list(FORMATS)} (a usv-salvage flight log)",
+                             "flight log meta")
+    if fmt != FORMAT1:
+        if "controller" not in meta:
+            raise ParameterError("controller", None, f"one of {list(CONTROLLERS)} (a {fmt!r} log "
+                                 "names the controller that ran)", "flight log meta")
+        return meta["controller"]
+    cls = meta.get("controller_class")
+    if cls not in FORMAT1_CLASSES:
+        raise ParameterError("controller_class", cls, f"one of {list(FORMAT1_CLASSES)} (a "
+                             f"{FORMAT1!r} log flew the published STT)", "flight log meta")
+    return "paper"
+
+
+def _section(name: str, build: Any, data: Any) -> Any:
+    try:
+        return build(data)
+    except ParameterError as exc:
+        raise ParameterError(f"{name}.{exc.field}", exc.value, exc.expected, "flight log meta") from None
+
+
+def _positive(meta: dict[str, Any], name: str, low: float, high: float) -> float:
+    v = meta.get(name)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not low <= v <= high:
+        raise ParameterError(name, v, f"a number in [{low:g}, {high:g}]", "flight log meta")
+    return float(v)
+
+
 def boat_from_meta(meta: dict[str, Any]) -> CompanionBoat:
-    autopilot = AutopilotConfig.from_mapping(meta["autopilot"])
+    """The boat, the controller and its settings as the log's meta records them; every missing or
+    bad value is a ParameterError naming the meta field."""
+    if not isinstance(meta, dict):
+        raise ParameterError("meta", meta, "a JSON object", "flight log meta")
+    missing = [k for k in ("format", "autopilot", "settings", "rate_hz", "n_max_rps") if k not in meta]
+    if meta.get("vessel") is not None:
+        missing += [k for k in ("boat", "gains", "salvage") if k not in meta]
+    if missing:
+        raise ParameterError(missing[0], None, "a value (every usv-salvage flight log records it)",
+                             "flight log meta")
+    controller = log_controller(meta)
+    autopilot = _section("autopilot", AutopilotConfig.from_mapping, meta["autopilot"])
     if meta.get("vessel") is None:  # a trial run before the boat had a model
         return trial_boat(meta["n_max_rps"], autopilot)
+    if controller not in CONTROLLERS:
+        raise ParameterError("controller", controller, f"one of {list(CONTROLLERS)}", "flight log meta")
+    salvage = meta["salvage"]
+    try:
+        settings = CONTROLLERS[controller].from_mapping(salvage)
+    except ParameterError as exc:
+        raise ParameterError(f"salvage.{exc.field}", exc.value, exc.expected + settings_hint(
+            controller, exc.field), "flight log meta") from None
     return CompanionBoat(
         meta["boat"],
-        vessel_from_mapping(meta["vessel"]),
-        ControllerGains.from_mapping(meta["gains"]),
-        SalvageParams.from_mapping(meta["salvage"]),
+        _section("vessel", vessel_from_mapping, meta["vessel"]),
+        _section("gains", ControllerGains.from_mapping, meta["gains"]),
+        settings,
         autopilot,
+        controller=controller,
     )
 
 
-def _controller_class(path: str) -> Any:
-    module, _, name = path.rpartition(".")
-    return getattr(importlib.import_module(module), name)
+def _settings_difference(meta: dict[str, Any], now: dict[str, Any]) -> str | None:
+    """The first derived setting (by name) that the code now derives differently from the log."""
+    derived = now["derived_settings"]
+    if derived is None:
+        return None
+    recorded = meta.get("derived_settings")
+    if not isinstance(recorded, dict):
+        raise ParameterError("derived_settings", recorded, "the predictive controller's derived "
+                             "settings (an object of name: number)", "flight log meta")
+    derived = json.loads(dumps(derived))
+    for name in sorted(set(recorded) | set(derived)):
+        if recorded.get(name) != derived.get(name):
+            return f"derived_settings.{name}: recorded {recorded.get(name)!r}, now {derived.get(name)!r}"
+    return None
+
+
+def _core_for(meta: dict[str, Any], boat: CompanionBoat) -> tuple[CompanionCore, TrialPlan | None, float]:
+    """The companion core the log's meta describes (its settings, controller and control period)."""
+    trial = TrialPlan.from_rows(meta["trial_plan"]) if meta.get("trial_plan") else None
+    rate_hz = _positive(meta, "rate_hz", 0.5, 100.0)
+    dt_s = 1.0 / rate_hz if meta["format"] == FORMAT1 else _positive(meta, "controller_dt_s", 1e-3, 2.0)
+    settings = meta["settings"]
+    if not isinstance(settings, dict) or set(settings) - set(CompanionSettings.__dataclass_fields__):
+        raise ParameterError("settings", settings, "an object of CompanionSettings fields "
+                             f"({', '.join(CompanionSettings.__dataclass_fields__)})", "flight log meta")
+    factory = controller_factory_for(boat, trial, dt_s)
+    if trial is None:
+        try:  # the settings against the vessel, checked here rather than in the first period
+            factory()
+        except ParameterError as exc:
+            known = boat.salvage is not None and exc.field in type(boat.salvage).field_names()
+            raise ParameterError(f"salvage.{exc.field}" if known else exc.field, exc.value, exc.expected,
+                                 "flight log meta") from None
+    core = CompanionCore(
+        _section("settings", lambda d: CompanionSettings(**d), settings),
+        factory,
+        boat.n_max_rps,
+        boat.autopilot,
+    )
+    return core, trial, dt_s
 
 
 def _diff(a: Any, b: Any, where: str = "") -> str | None:
@@ -86,15 +189,17 @@ def _diff(a: Any, b: Any, where: str = "") -> str | None:
 
 def replay_log(path: str | Path) -> tuple[ReplayReport, SimResult]:
     meta, cycles, _other = read_log(path)
-    boat = boat_from_meta(meta)
-    trial = TrialPlan.from_rows(meta["trial_plan"]) if meta.get("trial_plan") else None
-    core = CompanionCore(
-        CompanionSettings(**meta["settings"]),
-        controller_factory_for(boat, _controller_class(meta["controller_class"]), trial),
-        boat.n_max_rps,
-        boat.autopilot,
-    )
-    rep = ReplayReport()
+    try:
+        boat = boat_from_meta(meta)
+        core, trial, dt_s = _core_for(meta, boat)
+        settings_difference = _settings_difference(meta, controller_meta(boat, trial, dt_s))
+    except ParameterError as exc:
+        raise ScenarioError(
+            str(path), f"meta.{exc.field}", f"{exc.value!r}: expected {exc.expected}"
+        ) from None
+    rep = ReplayReport(controller="trial" if trial is not None else
+                       ("" if boat.is_trial_only else boat.controller))
+    rep.settings_difference = settings_difference
     for c in cycles:
         inputs = CycleInputs.from_dict(c["inputs"])
         out = json.loads(dumps(core.step(inputs).to_dict()))
@@ -152,10 +257,11 @@ def result_from_cycles(meta: dict[str, Any], cycles: list[dict[str, Any]], boat:
     if boat.salvage is not None and boat.vessel is not None:
         summary.update(
             workspace_radius_m=boat.salvage.workspace_radius_m,
-            aux_radius_m=boat.salvage.aux_radius_m,
             hull_length_m=boat.vessel.length_m,
             hull_beam_m=boat.vessel.beam_m,
         )
+        if isinstance(boat.salvage, SalvageParams):  # the published STT's auxiliary circle
+            summary["aux_radius_m"] = boat.salvage.aux_radius_m
     if have.any():
         first = int(np.argmax(have))
         target[:first] = target[first]

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from usv_salvage.errors import ParameterError
 from usv_salvage.onwater.autopilot import AutopilotConfig
 from usv_salvage.onwater.boat import CompanionBoat
 from usv_salvage.onwater.clock import Clock, ScaledClock
@@ -35,7 +36,7 @@ from usv_salvage.onwater.feed import TargetFeed, TargetObservation
 from usv_salvage.onwater.frames import Datum, bow_bearing_to_global, local_to_polar, polar_to_local
 from usv_salvage.onwater.link import MavlinkLink
 from usv_salvage.onwater.navigation import NavigationAssembler
-from usv_salvage.onwater.recorder import FlightRecorder
+from usv_salvage.onwater.recorder import FORMAT, FlightRecorder
 from usv_salvage.onwater.trial import TrialLog, TrialPlan, trial_controller_factory
 
 EKF_POS_HORIZ_ABS = 0x10
@@ -45,18 +46,45 @@ SERVO_MAX_AGE_S = 0.5
 
 
 def controller_factory_for(
-    boat: CompanionBoat, controller_class: Any = None, trial: TrialPlan | None = None
+    boat: CompanionBoat, trial: TrialPlan | None = None, dt_s: float = 0.1
 ) -> Callable[[], Any]:
-    """Builds `controller_class(vessel, salvage, gains)` (default the published STT,
-    `PaperSalvageController`: what the companion was verified with on SITL), or the trial plan's
-    player."""
+    """Builds the boat's salvage controller (`boat.controller`: the predictive one with its
+    `MissionSettings`, derived for the control period `dt_s`, or the published STT with
+    `SalvageParams` and the gains), or the trial plan's player."""
     if trial is not None:
         return trial_controller_factory(trial)
-    if controller_class is None:
+    if boat.is_trial_only:
+        raise ParameterError("boat", boat.name, "a boat model to build a salvage controller", "companion")
+    if boat.controller == "paper":
         from usv_salvage.salvage import PaperSalvageController
 
-        controller_class = PaperSalvageController
-    return lambda: controller_class(boat.vessel, boat.salvage, boat.gains)
+        return lambda: PaperSalvageController(boat.vessel, boat.salvage, boat.gains)
+    from usv_salvage.salvage import PredictiveSalvageController
+
+    return lambda: PredictiveSalvageController(boat.vessel, boat.salvage, dt_s=dt_s)
+
+
+def controller_meta(boat: CompanionBoat, trial: TrialPlan | None, dt_s: float) -> dict[str, Any]:
+    """What the flight log records of the controller: the boat's choice, the class that ran, the
+    control period it was derived for and, for the predictive one (not a trial), every derived
+    value (replay checks them: a changed derivation shows by name)."""
+    if trial is not None:
+        from usv_salvage.onwater.trial import TrialController as cls
+    elif boat.controller == "paper":
+        from usv_salvage.salvage import PaperSalvageController as cls
+    else:
+        from usv_salvage.salvage import PredictiveSalvageController as cls
+    derived = None
+    if trial is None and not boat.is_trial_only and boat.controller == "predictive":
+        from usv_salvage.salvage.mission import derive
+
+        derived = dict(derive(boat.vessel, boat.salvage, dt_s).values)
+    return {
+        "controller": None if boat.is_trial_only else boat.controller,
+        "controller_class": f"{cls.__module__}.{cls.__qualname__}",
+        "controller_dt_s": dt_s,
+        "derived_settings": derived,
+    }
 
 
 @dataclass
@@ -100,15 +128,12 @@ class Companion:
         log_path: str | Path | None = None,
         datum: Datum | None = None,
         time_scale: float = 1.0,
-        controller_class: Any = None,
         on_cycle: Callable[[CycleInputs, CycleOutputs], None] | None = None,
         say: Callable[[str], None] | None = None,
         clock: Clock | None = None,
         trial: TrialPlan | None = None,
         trial_log_path: str | Path | None = None,
     ) -> None:
-        from usv_salvage.errors import ParameterError
-
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 0.5 <= rate_hz <= 100.0):
             raise ParameterError("rate_hz", rate_hz, "a control rate in [0.5, 100] Hz", "companion")
         self.boat = boat
@@ -128,11 +153,10 @@ class Companion:
             raise ParameterError("target", None, "a target feed (or a trial plan)", "companion")
         self.period_s = 1.0 / float(rate_hz)
         self.rate_hz = float(rate_hz)
-        self.controller_class = controller_class
         self.trial = trial
         self.core = CompanionCore(
             self.settings,
-            controller_factory_for(boat, controller_class, trial),
+            controller_factory_for(boat, trial, self.period_s),
             boat.n_max_rps,
             boat.autopilot,
         )
@@ -190,12 +214,9 @@ class Companion:
         import usv_salvage
         from usv_salvage.vessels import vessel_to_dict
 
-        cls = self.controller_class
-        if cls is None:
-            from usv_salvage.salvage import PaperSalvageController as cls
         b = self.boat
         return {
-            "format": "usv-salvage flight log 1",
+            "format": FORMAT,
             "package_version": getattr(usv_salvage, "__version__", ""),
             "boat": b.name,
             "vessel": None if b.vessel is None else vessel_to_dict(b.vessel),
@@ -206,7 +227,7 @@ class Companion:
             "settings": self.settings.to_dict(),
             "rate_hz": self.rate_hz,
             "time_scale": self.time_scale,
-            "controller_class": f"{cls.__module__}.{cls.__qualname__}",
+            **controller_meta(b, self.trial, self.period_s),
             "trial_plan": None if self.trial is None else self.trial.to_rows(),
             "connect": self.link.url,
             "datum": None if self.nav.datum is None else self.nav.datum.__dict__,
