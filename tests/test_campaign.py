@@ -26,6 +26,7 @@ from usv_salvage.campaign import (
 from usv_salvage.campaign.runners import MISSION_INPUT_KEYS
 from usv_salvage.errors import ScenarioError
 from usv_salvage.scenarios import builtin_names
+from usv_salvage.scenarios.kinds.target import read_target
 
 CHEAP_RANGES = Ranges(inputs={"a": (0.0, 1.0), "b": (0.0, 1.0), "c": (2.0, 2.0)},
                       scenario="none", source="test-ranges")
@@ -283,12 +284,21 @@ def test_mission_run_places_target_current_heading_and_noise():
     assert sc.initial_state.psi_rad == 1.0
     assert sc.sections["sensor"]["bearing_std_rad"] == 0.01
     assert sc.sections["target"]["drift_with_current"] is False
-    # drift_with_current: the target moves with the sampled current plus the leeway.
-    leeway = MissionRun("mission", drift_with_current=True).variant(sample)
-    env = leeway.environment
+    # drift_with_current: the target moves with the sampled current, its gust included, plus
+    # the leeway through the water (the target once ignored the gust that moved the boat).
+    gusty = {**sample, "gust_speed_mps": 0.1, "gust_period_s": 40.0, "gust_direction_rad": 0.7,
+             "gust_phase_rad": 0.3}
+    leeway = MissionRun("mission", drift_with_current=True).variant(gusty)
     tgt = leeway.sections["target"]
-    assert tgt["vx_mps"] == pytest.approx(env.current_x_mps + 0.2 * math.cos(-1))
-    assert tgt["vy_mps"] == pytest.approx(env.current_y_mps + 0.2 * math.sin(-1))
+    assert tgt["drift_with_current"] is True and "vx_mps" not in tgt
+    assert (tgt["leeway_x_mps"], tgt["leeway_y_mps"]) == (0.2 * math.cos(-1), 0.2 * math.sin(-1))
+    motion = read_target(leeway)
+    for t_s in (5.0, 23.0):
+        h = 1e-4
+        vx = (motion.position(t_s + h)[0] - motion.position(t_s - h)[0]) / (2 * h)
+        vy = (motion.position(t_s + h)[1] - motion.position(t_s - h)[1]) / (2 * h)
+        cx, cy = leeway.environment.current_at(t_s)
+        assert (vx, vy) == pytest.approx((cx + tgt["leeway_x_mps"], cy + tgt["leeway_y_mps"]), abs=1e-7)
     no_leeway = MissionRun("mission", drift_with_current=True).variant({"current_speed_mps": 0.3})
     assert no_leeway.sections["target"]["drift_with_current"] is True
     assert "vx_mps" not in no_leeway.sections["target"]

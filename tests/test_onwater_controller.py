@@ -21,7 +21,7 @@ from usv_salvage.onwater.core import STOP_PHASES
 from usv_salvage.onwater.frames import psi_to_compass
 from usv_salvage.onwater.recorder import FlightRecorder, dumps, read_log
 from usv_salvage.onwater.replay import boat_from_meta, replay_log
-from usv_salvage.onwater.runner import Companion, controller_factory_for, controller_meta
+from usv_salvage.onwater.runner import Companion, controller_factory_for, controller_meta, guided_boat
 from usv_salvage.salvage import (
     MissionSettings,
     PaperSalvageController,
@@ -199,16 +199,21 @@ def lockstep_companion(boat, output, log=None):
 def test_the_meta_names_the_controller_and_rebuilds_it(boat):
     meta = json.loads(dumps(lockstep_companion(boat, "guided").meta()))
     assert meta["format"] == "usv-salvage flight log 2" and meta["controller"] == boat.controller
-    assert meta["salvage"] == json.loads(dumps(boat.salvage.to_dict()))
+    flown = guided_boat(boat).salvage   # guided: ArduPilot's loops apply the thrust, not ours
+    assert meta["salvage"] == json.loads(dumps(flown.to_dict()))
+    if boat.controller == "predictive":
+        assert meta["salvage"]["thrust_applied"] is False and boat.salvage.thrust_applied is True
+        thrust = json.loads(dumps(lockstep_companion(boat, "thrust").meta()))
+        assert thrust["salvage"] == json.loads(dumps(boat.salvage.to_dict()))
     cls = PredictiveSalvageController if boat.controller == "predictive" else PaperSalvageController
     assert meta["controller_class"] == f"{cls.__module__}.{cls.__qualname__}"
     assert meta["controller_dt_s"] == 0.1
     if boat.controller == "predictive":
-        assert meta["derived_settings"] == controller_factory_for(boat)().derived.values
+        assert meta["derived_settings"] == controller_factory_for(guided_boat(boat))().derived.values
     else:
         assert meta["derived_settings"] is None
     again = boat_from_meta(meta)
-    assert (again.controller, again.salvage, again.gains, again.vessel) == (boat.controller, boat.salvage,
+    assert (again.controller, again.salvage, again.gains, again.vessel) == (boat.controller, flown,
                                                                             boat.gains, boat.vessel)
 
 

@@ -157,6 +157,16 @@ def test_projection_matches_brute_force(case: tuple[Path, float, float]) -> None
     assert abs(p.cross_track_m) <= d_ours + 1e-9
 
 
+def test_a_window_at_the_path_end_projects_onto_the_end():
+    """A zero-width window at s = length (the last segment's s0 + length rounds below it) once
+    skipped the last segment and returned its start (hypothesis found it: 112 of 300 of these)."""
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        path = PolylinePath([(float(a), float(b)) for a, b in rng.uniform(-500.0, 500.0, (5, 2))])
+        p = path.project(0.0, 279.0, s_hint_m=path.length_m, window_m=0.0)
+        assert p.s_m == pytest.approx(path.length_m, abs=1e-6)
+
+
 @SETTINGS
 @given(path_and_point(), st.floats(0.0, 1.0), st.floats(0.0, 200.0))
 def test_windowed_projection_matches_brute_force(

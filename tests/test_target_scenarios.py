@@ -141,15 +141,34 @@ def test_drift_with_current_takes_the_current(tmp_path):
     assert run.result.target_xy_m[-1, 1] == pytest.approx(0.4 * 4.9, abs=1e-9)
 
 
+def test_leeway_is_through_the_water_and_needs_drift_with_current(tmp_path):
+    path = tmp_path / "d.toml"
+    current = "[current]\nspeed_mps = 0.4\ndirection_rad = 1.5707963267948966\n"
+    path.write_text(GOOD.replace("y_m = 0.0", "y_m = 0.0\ndrift_with_current = true\nleeway_x_mps = 0.1")
+                    + current)
+    run = run_scenario(load_scenario(path))
+    assert run.result.target_xy_m[-1, 0] - run.result.target_xy_m[0, 0] == pytest.approx(0.1 * 4.9, abs=1e-9)
+    assert run.result.target_xy_m[-1, 1] == pytest.approx(0.4 * 4.9, abs=1e-9)
+    path.write_text(GOOD.replace("y_m = 0.0", "y_m = 0.0\nleeway_x_mps = 0.1") + current)
+    with pytest.raises(ScenarioError, match="target.leeway_x_mps.*drift_with_current"):
+        load_scenario(path)
+    path.write_text(GOOD.replace("y_m = 0.0", "y_m = 0.0\ndrift_with_current = true\nleeway_y_mps = 90.0"))
+    with pytest.raises(ScenarioError, match="leeway_x_mps.*top speed"):
+        load_scenario(path)
+
+
 def test_experiment_gains_come_from_the_documented_tuning_study():
     """The `experiment` scenario's gains are the best of the packaged study with the Table 5 boat
-    swapped in (seed 0), not hand-picked: re-run the study and compare."""
+    swapped in (seed 0), not hand-picked: re-run the study and compare. To 1e-3, not to the
+    last digit: the Gaussian-process fit moves the optimum at the 1e-4 level between library
+    releases (a fresh install on 2026-12-23, scikit-learn 1.9.1 / SciPy 1.17.1 / NumPy 2.4.6,
+    gave k_vi 1.442740 against the shipped 1.442816); a hand-picked gain is not that close."""
     from usv_salvage.experiments.target import tune_experiment_gains
 
     best = tune_experiment_gains().best.gains
     shipped = load_scenario("experiment").gains
     for name in ("k_vp", "k_vi", "k_vd", "k_hp", "k_hi", "k_hd"):
-        assert math.isclose(getattr(best, name), getattr(shipped, name), rel_tol=1e-6), name
+        assert math.isclose(getattr(best, name), getattr(shipped, name), rel_tol=1e-3), name
 
 
 def test_outliers_are_gated_and_the_target_still_captured():

@@ -129,6 +129,32 @@ def test_no_thrust_drifts_with_the_water():
     assert (vx, vy) == pytest.approx((0.3, -0.2), abs=1e-4)
 
 
+@pytest.mark.parametrize("boat", ["full", "paper-sim"])
+def test_a_gust_carries_a_boat_without_thrust_with_the_water_and_the_target(boat):
+    """A floating hull and a floating target in the same gusty water stay where they are relative
+    to each other: the plant carries the hull with the water's change (Froude-Krylov); without
+    that, paper-sim's hull drifts 0.85 m from the target in a minute of this gust."""
+    from usv_salvage.params import PAPER_SIM
+    from usv_salvage.sim.environment import Environment, Gust, TargetMotion
+    from usv_salvage.sim.plant import VesselPlant
+
+    vessel = FULL.without_disturbance() if boat == "full" else PAPER_SIM
+    env = Environment.from_current(0.3, 0.5, gust=Gust(0.1, 30.0, 1.2, 0.0))
+    plant = VesselPlant(vessel)
+    start = np.array([0.0, 0.0, 0.7, *(0.0,) * 3])
+    # start at rest in the water: the over-ground velocity is the current's at t = 0
+    cx, cy = env.current_at(0.0)
+    start[3], start[4] = cx * math.cos(0.7) + cy * math.sin(0.7), -cx * math.sin(0.7) + cy * math.cos(0.7)
+    plant.reset(start)
+    target = TargetMotion(3.0, -2.0, env.current_x_mps, env.current_y_mps, env.gust)
+    gaps = []
+    for k in range(600):
+        x, _nl, _nr = plant.step(0.1 * k, 0.0, 0.0, 0.1, env)
+        tx, ty = target.position(0.1 * (k + 1))
+        gaps.append(math.hypot(tx - x[0] - 3.0, ty - x[1] + 2.0))
+    assert max(gaps) < 0.02, max(gaps)
+
+
 def test_ahead_astern_thrust_and_lag():
     p = SMALL_BOAT.as_array()
     assert propeller_thrust_n(10.0, p) == pytest.approx(SMALL_BOAT.k_ahead_ns2 * 100.0, rel=1e-12)

@@ -22,7 +22,7 @@ import numpy as np
 
 from usv_salvage._jit import njit
 from usv_salvage.angles import wrap_angle
-from usv_salvage.model import actuate_propeller, advance_state
+from usv_salvage.model import actuate_propeller, advance_state, carry_with_water
 from usv_salvage.salvage.mission import layout as LY
 from usv_salvage.salvage.mission.controller import PHASE_NAMES, PredictiveSalvageController
 from usv_salvage.salvage.mission.kernels import mission_step
@@ -81,6 +81,8 @@ def mission_loop(cs, q, p_ctrl, p_plant, x0, n_steps, dt, n_sub, cur, tgt, sen, 
         n_act[k, 1] = n_r
         cx, cy = current_at(t, cur[0], cur[1], cur[2], cur[3], cur[4], cur[5])
         advance_state(x, n_l, n_r, p_plant, cx, cy, dt, n_sub, x)
+        nx, ny = current_at(t + dt, cur[0], cur[1], cur[2], cur[3], cur[4], cur[5])
+        carry_with_water(x, nx - cx, ny - cy)
         ok = True
         for i in range(6):
             if not math.isfinite(x[i]):

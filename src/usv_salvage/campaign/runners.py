@@ -232,9 +232,9 @@ class MissionRun:
     def variant(self, sample: dict[str, float]):
         """The base scenario with this run's inputs applied (validated).
 
-        Target drift: with drift_with_current the target moves with the (sampled) current plus
-        a leeway given by drift_speed_mps / drift_direction_rad relative to the water (wind on
-        the floating object; none when those inputs are absent). Without it, drift_* is the
+        Target drift: with drift_with_current the target moves with the (sampled) current, its
+        gust included, plus a leeway given by drift_speed_mps / drift_direction_rad relative to
+        the water (wind on the floating object; none when those inputs are absent). Without it, drift_* is the
         target's velocity over ground, independent of the current.
         """
         sc = _apply_current_and_heading(_base_scenario(self.scenario, self.duration_s, self.boat), sample)
@@ -258,10 +258,12 @@ class MissionRun:
                 raise ScenarioError("montecarlo", "inputs.drift_speed_mps",
                                     f"expected a speed >= 0, got {speed!r}")
             vx, vy = speed * math.cos(direction), speed * math.sin(direction)
-            if self.drift_with_current:
-                env = sc.environment
-                vx, vy = vx + env.current_x_mps, vy + env.current_y_mps
-            target.update(vx_mps=vx, vy_mps=vy, drift_with_current=False)
+            if self.drift_with_current:   # carried by the water (gust included) plus the leeway
+                target.pop("vx_mps", None)
+                target.pop("vy_mps", None)
+                target.update(leeway_x_mps=vx, leeway_y_mps=vy, drift_with_current=True)
+            else:
+                target.update(vx_mps=vx, vy_mps=vy, drift_with_current=False)
         sections = copy.deepcopy(sc.sections)
         sections["target"] = target
         sensor = dict(sections.get("sensor", {}))

@@ -64,6 +64,18 @@ def controller_factory_for(
     return lambda: PredictiveSalvageController(boat.vessel, boat.salvage, dt_s=dt_s)
 
 
+def guided_boat(boat: CompanionBoat) -> CompanionBoat:
+    """In guided output ArduPilot's own loops turn the desired heading and speed into thrust, so
+    the predictive controller's propeller commands do not drive the boat: its settings say so
+    (`thrust_applied = False`: no water observed from thrust the boat did not get). The flight
+    log records these settings, so replay rebuilds the same controller."""
+    if boat.controller != "predictive" or boat.salvage is None or not boat.salvage.thrust_applied:
+        return boat
+    import dataclasses
+
+    return dataclasses.replace(boat, salvage=dataclasses.replace(boat.salvage, thrust_applied=False))
+
+
 def controller_meta(boat: CompanionBoat, trial: TrialPlan | None, dt_s: float) -> dict[str, Any]:
     """What the flight log records of the controller: the boat's choice, the class that ran, the
     control period it was derived for and, for the predictive one (not a trial), every derived
@@ -136,8 +148,8 @@ class Companion:
     ) -> None:
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 0.5 <= rate_hz <= 100.0):
             raise ParameterError("rate_hz", rate_hz, "a control rate in [0.5, 100] Hz", "companion")
-        self.boat = boat
         self.settings = settings if settings is not None else CompanionSettings()
+        self.boat = boat = guided_boat(boat) if self.settings.output == "guided" else boat
         if trial is not None:
             if self.settings.output != "thrust":
                 raise ParameterError("output", self.settings.output, "thrust (a trial plan commands the "

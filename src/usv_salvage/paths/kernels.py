@@ -413,7 +413,9 @@ def path_project(
     while i < n and table[i, S0] <= hi:
         s0 = table[i, S0]
         length = table[i, LEN]
-        u_lo = max(lo - s0, 0.0)
+        # lo lies in this segment or before it; clamped to the segment, so that a window that
+        # ends at the path's end (lo = total, a rounding past s0 + length) still evaluates it
+        u_lo = min(max(lo - s0, 0.0), length)
         u_hi = min(hi - s0, length)
         if u_hi < u_lo:
             i += 1

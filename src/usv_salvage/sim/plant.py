@@ -35,7 +35,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from usv_salvage.errors import DivergenceError, ParameterError
-from usv_salvage.model import DEFAULT_PLANT_SUBSTEP_S, actuate_propeller, advance_state
+from usv_salvage.model import DEFAULT_PLANT_SUBSTEP_S, actuate_propeller, advance_state, carry_with_water
 from usv_salvage.sim.environment import Environment
 from usv_salvage.vessels import Vessel
 
@@ -126,6 +126,8 @@ class VesselPlant:
         x = self._x
         cur_x, cur_y = environment.current_at(t_s)
         advance_state(x, n_l, n_r, p, cur_x, cur_y, dt_s, self.substeps(dt_s), x)
+        next_x, next_y = environment.current_at(t_s + dt_s)
+        carry_with_water(x, next_x - cur_x, next_y - cur_y)
         if not np.all(np.isfinite(x)):
             raise DivergenceError(f"t = {t_s + dt_s:.2f} s: the vessel state became non-finite "
                                   f"({x.tolist()}); the plant sub-step {self.substep_s} s "

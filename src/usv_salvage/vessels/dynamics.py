@@ -27,7 +27,8 @@ its own clockwise NED frame.
 Current (an extension; zero reproduces the paper): a constant, irrotational current acts through
 the velocity relative to the water; u, v are over-ground body-frame velocities and the r*v_c,
 -r*u_c terms account for the body frame rotating under the current, so a boat with no thrust and
-no disturbance drifts exactly with the water.
+no disturbance drifts exactly with the water. A current that changes (a gust) is held constant
+over a control period and its change applied at the period's end by `carry_with_water`.
 """
 
 from __future__ import annotations
@@ -203,6 +204,19 @@ def advance_state(state, n_left_rps, n_right_rps, p, cur_x, cur_y, dt_s, n_sub, 
     out[3] = u
     out[4] = v
     out[5] = r
+
+
+@njit
+def carry_with_water(state, dcx_mps, dcy_mps):
+    """A change (dcx, dcy) of the water's velocity over ground carries a floating hull with it:
+    the pressure gradient that accelerates the water accelerates the mass it displaces, which is
+    the hull's own (Froude-Krylov), so the velocity through the water is unchanged and the
+    over-ground body velocities take the change. In place on a state of length 6."""
+    if dcx_mps != 0.0 or dcy_mps != 0.0:
+        c = math.cos(state[2])
+        s = math.sin(state[2])
+        state[3] += c * dcx_mps + s * dcy_mps
+        state[4] += -s * dcx_mps + c * dcy_mps
 
 
 @njit

@@ -37,7 +37,7 @@ Q_NAMES = (
     "astern_ratio_right", "inv00", "inv01", "inv10", "inv11",
     "leeway_min_mps", "speed_blend_mps", "go_heading_error_rad", "w_fov", "actuator_delay_s",
     "yaw_accel_max_radps2", "accel_max_mps2", "tilt_speed_mps",
-    "leeway_prior_mps", "tau_sway_s",
+    "leeway_prior_mps", "tau_sway_s", "thrust_applied",
 )
 (
     Q_L, Q_B, Q_RT, Q_RW,
@@ -59,7 +59,7 @@ Q_NAMES = (
     Q_AST_R, Q_INV00, Q_INV01, Q_INV10, Q_INV11,
     Q_LEEWAY_MIN, Q_SPEED_BLEND, Q_GO_HEADING, Q_W_FOV, Q_DELAY,
     Q_ALPHA_MAX, Q_A_MAX, Q_TILT_SPEED,
-    Q_LEEWAY_PRIOR, Q_TAU_V,
+    Q_LEEWAY_PRIOR, Q_TAU_V, Q_THRUST_APPLIED,
 ) = range(len(Q_NAMES))
 N_Q = len(Q_NAMES)
 
@@ -75,6 +75,7 @@ CS_NAMES = (
     "th_kind", "th_psi", "th_d", "th_a", "th_u",
     "last_replan_s", "replans", "rollouts", "plan_cost", "plan_cmin_m", "plan_feasible",
     "mode", "hold_psi", "r_ref",
+    "obs_wx_raw", "obs_wy_raw",
 )
 (
     CS_T_PREV, CS_HAS_T,
@@ -89,6 +90,7 @@ CS_P0 = 6
     CS_TH_KIND, CS_TH_PSI, CS_TH_D, CS_TH_A, CS_TH_U,
     CS_LAST_REPLAN, CS_REPLANS, CS_ROLLOUTS, CS_PLAN_COST, CS_PLAN_CMIN, CS_PLAN_FEAS,
     CS_MODE, CS_HOLD_PSI, CS_R_REF,
+    CS_OBS_WXR, CS_OBS_WYR,
 ) = range(CS_P0 + 16, len(CS_NAMES))
 N_CS = len(CS_NAMES)
 

@@ -79,6 +79,12 @@ def _opt() -> Any:
     return field(default=None, metadata={"check": _opt_positive})
 
 
+def _flag(where: str, name: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ParameterError(name, value, "true or false", where)
+    return value
+
+
 def _frame(where: str, name: str, value: Any) -> str:
     if not isinstance(value, str) or value not in BEARING_FRAMES:
         raise ParameterError(name, value, f"one of {list(BEARING_FRAMES)}", where)
@@ -124,6 +130,10 @@ class MissionSettings(_Validated):
     min_dt_s: float = field(default=1e-3, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 1.0)})
     max_dt_s: float = field(default=1.0, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 10.0)})
     bearing_frame: str = field(default="global", metadata={"check": _frame})
+    # False when the propeller commands do not drive the boat (an autopilot's own loops track
+    # the desired heading and speed: MAVLink guided output); the water observer, which replays
+    # the commands through the model, then has nothing to observe and the water is taken as still
+    thrust_applied: bool = field(default=True, metadata={"check": _flag})
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -434,7 +444,8 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "est_bearing_std_rad": bstd, "est_range_std_m": rstd, "est_floor_m": 0.05,
         "est_accel_std_mps2": 0.02, "est_speed0_std_mps": 1.0, "est_gate_sigma": 6.0,
         "est_reinit": 3.0,
-        "obs_water_tau_s": 10.0, "lost_timeout_s": settings.lost_timeout_s,
+        "obs_water_tau_s": 10.0, "thrust_applied": 1.0 if settings.thrust_applied else 0.0,
+        "lost_timeout_s": settings.lost_timeout_s,
         "capture_confirm_s": settings.capture_confirm_s,
         "release_confirm_s": settings.release_confirm_s,
         "scan_rate_radps": 0.5 * r_cap,

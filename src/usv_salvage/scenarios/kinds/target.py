@@ -1,8 +1,10 @@
 """Kinds "target" (terminal tracking only: Figs. 16-17) and "mission" (the full STT).
 
     [target]    x_m, y_m, vx_mps = 0, vy_mps = 0, drift_with_current = false, radius_m = 0.3
-                (drift_with_current = true: the target moves with the [current], gust included;
-                vx/vy must then be absent; radius_m: the disc the hull must never touch). It must
+                (drift_with_current = true: the target moves with the [current], gust included,
+                plus a leeway through the water leeway_x_mps, leeway_y_mps = 0 (wind on the
+                floating object); vx/vy must then be absent; radius_m: the disc the hull must
+                never touch). It must
                 start outside the hull (a target at the USV's own position is an error), within
                 the position bound, no faster than the vessel's speed bound.
     [sensor]    bearing_std_rad, range_std_m, dropout_probability, max_range_m,
@@ -72,10 +74,21 @@ def read_target(scenario: Scenario) -> TargetMotion:
             if sec.has(key):
                 raise sec.error(key, "not allowed with drift_with_current = true (the target moves "
                                      "with the [current])")
+        limit = StateLimits.for_vessel(scenario.vessel).speed_mps
+        lx = sec.number("leeway_x_mps", 0.0)
+        ly = sec.number("leeway_y_mps", 0.0)
+        if math.hypot(lx, ly) > limit:
+            raise sec.error("leeway_x_mps", f"expected a leeway |(x, y)| <= {limit:.4g} m/s (2 x the "
+                            f"top speed of vessel {scenario.vessel.name!r}), got ({lx!r}, {ly!r})")
         env = scenario.environment
-        vx, vy = env.current_x_mps, env.current_y_mps
+        vx, vy = env.current_x_mps + lx, env.current_y_mps + ly
         gust = env.gust
     else:
+        for key in ("leeway_x_mps", "leeway_y_mps"):
+            if sec.has(key):
+                raise sec.error(key, "needs drift_with_current = true (a leeway is a velocity "
+                                     "through the water; without it give the target's vx_mps, "
+                                     "vy_mps over ground)")
         vx = sec.number("vx_mps", 0.0)
         vy = sec.number("vy_mps", 0.0)
         limit = StateLimits.for_vessel(scenario.vessel).speed_mps
