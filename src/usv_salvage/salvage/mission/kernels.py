@@ -350,11 +350,13 @@ def kf_predict(cs, q, dt, wx, wy):
     input since the last period is either the water (the target follows it) or the observer's
     model error (the velocity through the water must absorb it): its square is added to that
     velocity's variance, so the filter claims neither."""
+    if dt <= 0.0:
+        return
     dwx = wx - cs[CS_OBS_WXR]
     dwy = wy - cs[CS_OBS_WYR]
     cs[CS_OBS_WXR] = wx
     cs[CS_OBS_WYR] = wy
-    if cs[CS_KF_INIT] < 0.5 or dt <= 0.0:
+    if cs[CS_KF_INIT] < 0.5:
         return
     cs[CS_KX] += dt * (cs[CS_KVX] + wx)
     cs[CS_KY] += dt * (cs[CS_KVY] + wy)
