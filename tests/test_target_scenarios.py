@@ -153,7 +153,7 @@ def test_leeway_is_through_the_water_and_needs_drift_with_current(tmp_path):
     with pytest.raises(ScenarioError, match="target.leeway_x_mps.*drift_with_current"):
         load_scenario(path)
     path.write_text(GOOD.replace("y_m = 0.0", "y_m = 0.0\ndrift_with_current = true\nleeway_y_mps = 90.0"))
-    with pytest.raises(ScenarioError, match="leeway_x_mps.*top speed"):
+    with pytest.raises(ScenarioError, match="leeway_y_mps.*top speed"):
         load_scenario(path)
 
 

@@ -69,6 +69,17 @@ def finite(**kw: Any) -> Any:
     return field(metadata={"check": check_finite}, **kw)
 
 
+def check_flag(where: str, name: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ParameterError(name, value, "true or false", where)
+    return value
+
+
+def flag(default: bool) -> Any:
+    """A dataclass field that must be a bool (a TOML true/false; 1 or "yes" is refused)."""
+    return field(default=default, metadata={"check": check_flag})
+
+
 class Validated:
     """Mixin: dataclass fields carry a `check` in their metadata, run in __post_init__."""
 

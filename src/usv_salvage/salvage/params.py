@@ -13,6 +13,7 @@ from typing import Any, ClassVar
 
 from usv_salvage.errors import ParameterError
 from usv_salvage.params import Vessel, _Validated, check_nonnegative, check_positive, check_range
+from usv_salvage.validation import flag as _flag
 
 WATER_VELOCITY_MODELS = ("target_drift", "none")
 BEARING_FRAMES = ("global", "body", "body_cw")
@@ -36,15 +37,6 @@ def _choice(default: str, options: tuple[str, ...]) -> Any:
     def check(where: str, name: str, value: Any) -> str:
         if not isinstance(value, str) or value not in options:
             raise ParameterError(name, value, f"one of {list(options)}", where)
-        return value
-
-    return field(default=default, metadata={"check": check})
-
-
-def _flag(default: bool) -> Any:
-    def check(where: str, name: str, value: Any) -> bool:
-        if not isinstance(value, bool):
-            raise ParameterError(name, value, "true or false", where)
         return value
 
     return field(default=default, metadata={"check": check})

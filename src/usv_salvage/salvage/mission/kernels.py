@@ -2,18 +2,15 @@
 wrapper's `update` and the compiled mission loop of campaigns both call `mission_step`).
 
 One control period (`mission_step`):
-1. water observer: the boat's velocity through the water is integrated with the vessel model
+1. target filter: a constant-velocity Kalman filter of the target's global position and
+   velocity from bearing/range, with a chi-square gate and re-initialisation (as
+   `salvage.estimator.TargetEstimator`, the measurement noise mapped from polar to x/y);
+2. water observer: the boat's velocity through the water is integrated with the vessel model
    (the model in relative velocities needs no current) from the propeller speeds the controller
    itself reproduces through `model.actuate_propeller`; what the measured over-ground velocity
    has on top of it is the water (low-passed over `obs_water_tau_s`). With an exact model this
    is the current; with an inexact one it also absorbs the model's translational error, which
    keeps the predictions offset-free (predict with the model, close the loop on measurements);
-2. target filter, in the water frame: a floating target is carried by the water, so the Kalman
-   filter's state is the target's global position and its velocity *through the water* (a
-   slowly varying leeway), and each prediction moves it with this period's observed water
-   (unfiltered) plus that velocity; bearing/range updates with a chi-square gate and
-   re-initialisation (as `salvage.estimator.TargetEstimator`, the measurement noise mapped from
-   polar to x/y). A gust then moves the estimate with the target instead of behind it;
 3. phase: WAITING (no estimate: stop, or scan when the sensor's field of view is limited) ->
    RAPID_APPROACH (far: the key-point policy, no planning: no contact is possible) ->
    TERMINAL_TRACKING (within `terminal_distance_m`: the predictive planner) -> HOLDING (the
@@ -91,9 +88,7 @@ from usv_salvage.salvage.mission.layout import (
     CS_OBS_UR,
     CS_OBS_VR,
     CS_OBS_WX,
-    CS_OBS_WXR,
     CS_OBS_WY,
-    CS_OBS_WYR,
     CS_P0,
     CS_PHASE,
     CS_PLAN_CMIN,
@@ -344,22 +339,11 @@ def _kf_init(cs, q, zx, zy, r00, r01, r11, keep_velocity):
 
 
 @njit
-def kf_predict(cs, q, dt, wx, wy):
-    """The target drifts with the water (wx, wy, an input) plus its velocity through the water,
-    the filter's velocity state (constant up to white acceleration noise). A change of the water
-    input since the last period is either the water (the target follows it) or the observer's
-    model error (the velocity through the water must absorb it): its square is added to that
-    velocity's variance, so the filter claims neither."""
-    if dt <= 0.0:
+def kf_predict(cs, q, dt):
+    if cs[CS_KF_INIT] < 0.5 or dt <= 0.0:
         return
-    dwx = wx - cs[CS_OBS_WXR]
-    dwy = wy - cs[CS_OBS_WYR]
-    cs[CS_OBS_WXR] = wx
-    cs[CS_OBS_WYR] = wy
-    if cs[CS_KF_INIT] < 0.5:
-        return
-    cs[CS_KX] += dt * (cs[CS_KVX] + wx)
-    cs[CS_KY] += dt * (cs[CS_KVY] + wy)
+    cs[CS_KX] += dt * cs[CS_KVX]
+    cs[CS_KY] += dt * cs[CS_KVY]
     # P <- F P F^T + Q, F = [[I, dt I], [0, I]] (done in place on the 4x4 blocks).
     P = cs[CS_P0:CS_P0 + 16]
     # P F^T: column j += dt * column j+2 for j in (0, 1)
@@ -377,8 +361,6 @@ def kf_predict(cs, q, dt, wx, wy):
         P[i * 4 + i + 2] += 0.5 * dt2 * dt * qa
         P[(i + 2) * 4 + i] += 0.5 * dt2 * dt * qa
         P[(i + 2) * 4 + i + 2] += dt2 * qa
-    P[10] += dwx * dwx
-    P[15] += dwy * dwy
 
 
 @njit
@@ -481,11 +463,10 @@ def stiffness_substeps(q, speed_mps, h_s):
 def observer_step(cs, q, p, psi, u, v, r, dt):
     """Advance the through-water velocity with the model under the propeller speeds of the last
     period, then low-pass what the measured velocity has on top of it as the water velocity.
-    Returns this period's unfiltered water velocity (the filtered one without a new period).
     Without the thrust applied (`thrust_applied` false) there is nothing to replay: still water."""
     if q[Q_THRUST_APPLIED] < 0.5:
         cs[CS_OBS_INIT] = 1.0
-        return 0.0, 0.0
+        return
     if cs[CS_OBS_INIT] < 0.5:
         cs[CS_OBS_UR] = u
         cs[CS_OBS_VR] = v
@@ -494,9 +475,7 @@ def observer_step(cs, q, p, psi, u, v, r, dt):
         cs[CS_OBS_PSI] = psi
         cs[CS_OBS_R] = r
         cs[CS_OBS_INIT] = 1.0
-        return 0.0, 0.0
-    wx = cs[CS_OBS_WX]
-    wy = cs[CS_OBS_WY]
+        return
     if dt > 0.0:
         n_sub = stiffness_substeps(q, cs[CS_OBS_UR], dt)
         _x, _y, _psi, ur, vr, _r = advance_components(
@@ -519,7 +498,6 @@ def observer_step(cs, q, p, psi, u, v, r, dt):
         cs[CS_OBS_WY] += a * (wy - cs[CS_OBS_WY])
     cs[CS_OBS_PSI] = psi
     cs[CS_OBS_R] = r
-    return wx, wy
 
 
 # --------------------------------------------------------------------------------------------
@@ -1000,9 +978,8 @@ def _set_phase(cs, phase):
 def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, dt, out):
     """One control period (see the module docstring). `has_meas`: a valid observation (global
     bearing, range from the body origin) came this period; the caller has validated it."""
-    # 1. water observer, then the target filter carried by the water it measured
-    wrx, wry = observer_step(cs, q, p, psi, u, v, r, dt)
-    kf_predict(cs, q, dt, wrx, wry)
+    # 1. target filter
+    kf_predict(cs, q, dt)
     seen = False
     reject = 0.0
     if has_meas:
@@ -1014,6 +991,8 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
             reject = 5.0
     cs[CS_SINCE_SEEN] = 0.0 if seen else cs[CS_SINCE_SEEN] + dt
     has_est = cs[CS_KF_INIT] > 0.5 and cs[CS_SINCE_SEEN] <= q[Q_LOST] + 1e-9
+    # 2. water observer
+    observer_step(cs, q, p, psi, u, v, r, dt)
     wx = cs[CS_OBS_WX]
     wy = cs[CS_OBS_WY]
     xt = cs[CS_KX]
@@ -1024,8 +1003,8 @@ def mission_step(cs, q, p, t, x, y, psi, u, v, r, has_meas, bearing_g, range_m, 
     # water", a settled one says what it measured).
     sv2 = 0.5 * (cs[CS_P0 + 10] + cs[CS_P0 + 15])
     k_v = q[Q_LEEWAY_PRIOR] ** 2 / (q[Q_LEEWAY_PRIOR] ** 2 + sv2)
-    vtx = wx + k_v * cs[CS_KVX]
-    vty = wy + k_v * cs[CS_KVY]
+    vtx = wx + k_v * (cs[CS_KVX] - wx)
+    vty = wy + k_v * (cs[CS_KVY] - wy)
     dist = math.sqrt((xt - x) ** 2 + (yt - y) ** 2)
     xb, yb = body_offset(x, y, psi, xt, yt)
     captured = has_est and in_starboard_workspace(xb, yb, q[Q_RW])

@@ -75,7 +75,6 @@ CS_NAMES = (
     "th_kind", "th_psi", "th_d", "th_a", "th_u",
     "last_replan_s", "replans", "rollouts", "plan_cost", "plan_cmin_m", "plan_feasible",
     "mode", "hold_psi", "r_ref",
-    "obs_wx_raw", "obs_wy_raw",
 )
 (
     CS_T_PREV, CS_HAS_T,
@@ -90,7 +89,6 @@ CS_P0 = 6
     CS_TH_KIND, CS_TH_PSI, CS_TH_D, CS_TH_A, CS_TH_U,
     CS_LAST_REPLAN, CS_REPLANS, CS_ROLLOUTS, CS_PLAN_COST, CS_PLAN_CMIN, CS_PLAN_FEAS,
     CS_MODE, CS_HOLD_PSI, CS_R_REF,
-    CS_OBS_WXR, CS_OBS_WYR,
 ) = range(CS_P0 + 16, len(CS_NAMES))
 N_CS = len(CS_NAMES)
 

@@ -57,6 +57,7 @@ from usv_salvage.errors import ParameterError
 from usv_salvage.model import actuate_propeller, advance_components, vessel_derivative
 from usv_salvage.params import _Validated, check_nonnegative, check_positive, check_range
 from usv_salvage.salvage.mission import layout as LY
+from usv_salvage.validation import flag
 from usv_salvage.vessels import capabilities
 from usv_salvage.vessels.layout import P_LAG_S
 
@@ -77,12 +78,6 @@ def _nonneg(default: float) -> Any:
 
 def _opt() -> Any:
     return field(default=None, metadata={"check": _opt_positive})
-
-
-def _flag(where: str, name: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise ParameterError(name, value, "true or false", where)
-    return value
 
 
 def _frame(where: str, name: str, value: Any) -> str:
@@ -133,7 +128,7 @@ class MissionSettings(_Validated):
     # False when the propeller commands do not drive the boat (an autopilot's own loops track
     # the desired heading and speed: MAVLink guided output); the water observer, which replays
     # the commands through the model, then has nothing to observe and the water is taken as still
-    thrust_applied: bool = field(default=True, metadata={"check": _flag})
+    thrust_applied: bool = flag(True)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -78,7 +78,8 @@ def read_target(scenario: Scenario) -> TargetMotion:
         lx = sec.number("leeway_x_mps", 0.0)
         ly = sec.number("leeway_y_mps", 0.0)
         if math.hypot(lx, ly) > limit:
-            raise sec.error("leeway_x_mps", f"expected a leeway |(x, y)| <= {limit:.4g} m/s (2 x the "
+            key = "leeway_x_mps" if abs(lx) >= abs(ly) else "leeway_y_mps"
+            raise sec.error(key, f"expected a leeway |(x, y)| <= {limit:.4g} m/s (2 x the "
                             f"top speed of vessel {scenario.vessel.name!r}), got ({lx!r}, {ly!r})")
         env = scenario.environment
         vx, vy = env.current_x_mps + lx, env.current_y_mps + ly
