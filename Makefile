@@ -39,8 +39,9 @@ fuzz: $(STAMP)
 # randomised missions on each plant with the onboarded boat (about an hour on 2 cores).
 mustshow: $(STAMP)
 	PYTHONPATH=tests $(BIN)/python -m plants.mustshow --out out/mustshow
-# Guidance beyond the paper (README, Guidance): the held-out comparison of the six laws (~30 min
-# on one core), the fair tuning of every law's free parameters, the linearised loop's eigenvalues.
+# Guidance beyond the paper (README, Guidance): the held-out comparison of the six laws (~8 min
+# on one core), the fair tuning of every law's free parameters (~31 min), the linearised loop's
+# eigenvalues.
 heldout: $(STAMP)
 	$(BIN)/usv-salvage heldout --out out/heldout --workers 1
 

@@ -34,6 +34,33 @@ def test_converges_from_30_m_off_a_straight_line_where_los_13_m_does_not(speed):
     assert np.abs(los.cross_track_m[last]).max() > 5.0  # LOS limit-cycles (tens of metres)
 
 
+def test_lookahead_grows_with_the_way_the_boat_gathers():
+    """From rest the lookahead is the one for the speed the boat has (short), and it reaches the
+    design value at the desired speed once the boat has gathered way; it never shrinks again."""
+    line = LinePath((0.0, 0.0), (3000.0, 0.0))
+    law = adaptive()
+    law.set_context(2.0)
+    first = law.update(line, VesselState(0.0, 30.0, 0.0), 0.1)
+    design = law.design.at(2.0)["lookahead_m"]
+    assert first.diagnostics["lookahead_m"] < 0.2 * design
+    run = run_closed_loop(adaptive(), line, PAPER_SIM, TABLE1_GAINS, VesselState(0.0, 30.0, 0.0),
+                          200.0, 2.0)
+    assert run.ok and np.abs(run.cross_track_m[run.time_s >= 150.0]).max() < 0.5
+
+
+def test_a_steep_start_in_a_strong_current_does_not_spin_the_boat():
+    """The held-out case that spun the boat when the short start-up lookahead met the printed
+    model's astern yaw instability (0.49 m/s current, 30 m off, at rest): the first call picks
+    its drift offset from a grid over the bound, so the predicted spin is avoided."""
+    from usv_salvage.guidance.closed_loop import L_R
+    from usv_salvage.guidance.heldout import heldout_cases
+
+    case = next(c for c in heldout_cases() if c.name == "arc-3 2mps off30 current")
+    run = run_closed_loop(adaptive(), case.path, PAPER_SIM, TABLE1_GAINS, case.initial, 200.0,
+                          case.speed_mps, current_xy_mps=case.current_xy_mps)
+    assert run.ok and np.abs(run.log[:, L_R]).max() < 1.5  # without the grid it spun at 7 rad/s
+
+
 def test_design_is_read_off_each_boat():
     big = adaptive_design(PAPER_SIM, TABLE1_GAINS, adaptive().params)
     small = adaptive_design(PAPER_EXPERIMENT, TABLE1_GAINS, adaptive(PAPER_EXPERIMENT).params)
@@ -96,3 +123,13 @@ def test_the_name_is_accepted_wherever_law_names_are(tmp_path):
     assert ctl.rapid.law_name == "plos-adaptive"
     with pytest.raises(ParameterError, match="horizon_fraction"):
         make_guidance("plos-adaptive", PAPER_SIM, TABLE1_GAINS, horizon_fraction=0.0)
+
+
+def test_heldout_summary_of_our_law_alone():
+    """`heldout --laws plos-adaptive` (to compare with baselines run elsewhere) summarises."""
+    from usv_salvage.guidance.heldout import summarise
+
+    rows = [{"case": "c", "law": "plos-adaptive", "cte_rmse_m": 1.0, "reached_end": True,
+             "family": "arc", "speed_mps": 2.0, "offset_m": 0.0}]
+    s = summarise(rows, ["plos-adaptive"])
+    assert s["wins"] == {"plos-adaptive": 1} and math.isnan(s["ours_ratio_max"])

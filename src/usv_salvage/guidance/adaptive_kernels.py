@@ -14,7 +14,9 @@ a table built once per (vessel, gains) (``guidance.design``):
 - Delta(U): the lookahead whose linearised LOS core (beta = 0; ``guidance.linearise``) leaves the
   least integrated squared cross-track error after an offset; the prediction then starts from a
   loop that is stable on its own, so a finite horizon sees its outcome, and the core's
-  cost-to-go is the terminal cost of the prediction.
+  cost-to-go is the terminal cost of the prediction. Delta alone is read at the speed the boat
+  has gathered (its highest surge speed since the start, at most U): from rest it is short, and
+  the boat turns towards the path while it is still slow (``lookahead_at``).
 - the horizon: a fraction (``horizon_fraction``) of that core's recovery time.
 - the drift bound: the sideslip of the tightest steady turn the boat can make at U, widened by
   the crab angle the estimated current needs.
@@ -25,7 +27,8 @@ a table built once per (vessel, gains) (``guidance.design``):
 
 beta is updated by one safeguarded Newton step per period on the predicted cost, warm-started
 at the last beta (a real-time iteration: three predictions per period, and beta a smooth
-function of the state, so the closed loop can be linearised through it).
+function of the state, so the closed loop can be linearised through it); the first call starts
+from the best of a grid over the bound.
 
 The water: the law predicts the last period's velocities from the previous measured state and
 propeller speeds with its current estimate; the least-squares current that explains the
@@ -78,6 +81,7 @@ GP_PA_TABLE0 = GP_PA_G0 + 6     # design table, N_PA_COLUMNS x n_speeds, column-
 PA_FF0 = 10
 N_PA_CURVATURES = 9
 N_PA_COLUMNS = PA_FF0 + N_PA_CURVATURES
+N_FIRST_GRID = 17  # betas tried on the first call, evenly over [-bound, bound] (0 among them)
 
 # --- gstate (the law's own slots) ------------------------------------------------------------
 GS_PA_CUR_X = GS_LAW0          # estimated water velocity, east / north [m/s]
@@ -89,6 +93,7 @@ GS_PA_PREV_R = GS_LAW0 + 5
 GS_PA_PREV_VALID = GS_LAW0 + 6  # ... once there is one (0 after reset)
 GS_PA_HORIZON = GS_LAW0 + 7    # horizon used at the last step [steps] (diagnostic)
 GS_PA_BETA_MAX = GS_LAW0 + 8   # drift bound used at the last step [rad] (diagnostic)
+GS_PA_WAY = GS_LAW0 + 9        # the highest surge speed since the reset [m/s] (the lookahead's)
 
 
 def gparams_length(n_speeds: int) -> int:
@@ -133,6 +138,15 @@ def curve_sideslip(gparams, speed, kap):
 
 
 @njit
+def lookahead_at(gparams, way, u_d):
+    """Delta for the speed the boat has gathered since the start (`way`, its highest surge
+    speed), up to the desired speed: short while it is still slow, so it turns towards the path
+    before it gathers way. The highest, not the present, speed: a turn that slows the boat does
+    not shorten Delta and sharpen the turn further."""
+    return design_value(gparams, PA_LOOKAHEAD, max(min(way, u_d), 0.0))
+
+
+@njit
 def adaptive_heading(gparams, speed, gam, kap, ye, delta, beta):
     """psi_d = gamma - atan(y_e / Delta) + (the model's drift angle for this curvature) + beta."""
     return wrap_angle(gam - math.atan(ye / delta) + curve_sideslip(gparams, speed, kap) + beta)
@@ -140,7 +154,7 @@ def adaptive_heading(gparams, speed, gam, kap, ye, delta, beta):
 
 @njit
 def adaptive_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r,
-                          s0, xc0, yc0, gam0, kap0, ye0, delta, n_p, cur_x, cur_y):
+                          s0, xc0, yc0, gam0, kap0, ye0, n_p, cur_x, cur_y):
     """Mean predicted y_e^2 over n_p steps of the closed loop holding `beta`; +inf if the
     prediction leaves the finite numbers."""
     h = gparams[GP_PA_TSTEP]
@@ -153,6 +167,7 @@ def adaptive_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r,
     n_r = ctx[CTX_N_RIGHT]
     u_d = ctx[CTX_U_D]
     total = path_length(table)
+    way = gstate[GS_PA_WAY]
     s_i = s0
     xc = xc0
     yc = yc0
@@ -163,7 +178,8 @@ def adaptive_predict_cost(beta, gstate, gparams, table, ctx, x, y, psi, u, v, r,
     for _ in range(n_p):
         if s_i >= total:
             break  # the cost is the error along the path: nothing counts beyond its end
-        psi_d = adaptive_heading(gparams, u_d, gam, kap, ye, delta, beta)
+        way = max(way, u)
+        psi_d = adaptive_heading(gparams, u_d, gam, kap, ye, lookahead_at(gparams, way, u_d), beta)
         x, y, psi, u, v, r, n_l, n_r = predict_step(cs, g, p, u_d, psi_d, x, y, psi, u, v, r, n_l, n_r,
                                                     cur_x, cur_y, h, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
@@ -243,6 +259,7 @@ def drift_bound(gparams, gstate, u_d):
 def plos_adaptive_step(gstate, gparams, table, ctx, x, y, psi, u, v, r, dt):
     """plos-adaptive (see the module docstring). The reported beta is the drift offset."""
     u_d = ctx[CTX_U_D]
+    first = gstate[GS_PA_PREV_VALID] < 0.5
     update_water_estimate(gstate, gparams, ctx, psi, u, v, r, dt, u_d)
     gstate[GS_PA_PREV_PSI] = psi
     gstate[GS_PA_PREV_U] = u
@@ -250,7 +267,8 @@ def plos_adaptive_step(gstate, gparams, table, ctx, x, y, psi, u, v, r, dt):
     gstate[GS_PA_PREV_R] = r
     gstate[GS_PA_PREV_VALID] = 1.0
     s, xc, yc, gam, kap, ye = follow_hinted(gstate, gparams, table, x, y)
-    delta = design_value(gparams, PA_LOOKAHEAD, u_d)
+    gstate[GS_PA_WAY] = max(gstate[GS_PA_WAY], u)
+    delta = lookahead_at(gparams, gstate[GS_PA_WAY], u_d)
     t_h = gparams[GP_PA_HORIZON_SCALE] * design_value(gparams, PA_TIME_CONSTANT, u_d)
     n_p = max(1, int(t_h / gparams[GP_PA_TSTEP] + 0.5))
     b_max = drift_bound(gparams, gstate, u_d)
@@ -258,13 +276,23 @@ def plos_adaptive_step(gstate, gparams, table, ctx, x, y, psi, u, v, r, dt):
     cur_x = gstate[GS_PA_CUR_X]
     cur_y = gstate[GS_PA_CUR_Y]
     beta0 = min(max(gstate[GS_BETA], -b_max), b_max)
+    if first:
+        # No last beta to start from: the best of a coarse grid over the bound.
+        best = math.inf
+        for j in range(N_FIRST_GRID):
+            b = b_max * (2.0 * j / (N_FIRST_GRID - 1) - 1.0)
+            c = adaptive_predict_cost(b, gstate, gparams, table, ctx, x, y, psi, u, v, r,
+                                      s, xc, yc, gam, kap, ye, n_p, cur_x, cur_y)
+            if c < best:
+                best = c
+                beta0 = b
     hb = gparams[GP_PA_FD_STEP]
     c0 = adaptive_predict_cost(beta0, gstate, gparams, table, ctx, x, y, psi, u, v, r,
-                               s, xc, yc, gam, kap, ye, delta, n_p, cur_x, cur_y)
+                               s, xc, yc, gam, kap, ye, n_p, cur_x, cur_y)
     cp = adaptive_predict_cost(beta0 + hb, gstate, gparams, table, ctx, x, y, psi, u, v, r,
-                               s, xc, yc, gam, kap, ye, delta, n_p, cur_x, cur_y)
+                               s, xc, yc, gam, kap, ye, n_p, cur_x, cur_y)
     cm = adaptive_predict_cost(beta0 - hb, gstate, gparams, table, ctx, x, y, psi, u, v, r,
-                               s, xc, yc, gam, kap, ye, delta, n_p, cur_x, cur_y)
+                               s, xc, yc, gam, kap, ye, n_p, cur_x, cur_y)
     grad = (cp - cm) / (2.0 * hb)
     curv = (cp - 2.0 * c0 + cm) / (hb * hb)
     if math.isfinite(grad) and math.isfinite(curv) and curv > 0.0:

@@ -164,9 +164,13 @@ def summarise(rows: Sequence[dict[str, Any]], laws: Sequence[str], ours: str = O
         rm = {law: (res[law]["cte_rmse_m"]
                     if res[law]["reached_end"] and math.isfinite(res[law]["cte_rmse_m"]) else math.inf)
               for law in laws if law in res}
-        best_other = min(others, key=lambda law: rm.get(law, math.inf))
-        entry = {"case": case, "best": min(rm, key=rm.get), "best_other": best_other,  # type: ignore[arg-type]
-                 "best_other_rmse_m": rm[best_other]}
+        entry: dict[str, Any] = {"case": case, "best": min(rm, key=rm.get)}  # type: ignore[arg-type]
+        present = [law for law in others if law in rm]
+        if not present:  # only `ours` was run: nothing to compare with
+            per_case.append(entry)
+            continue
+        best_other = min(present, key=lambda law: rm[law])
+        entry.update(best_other=best_other, best_other_rmse_m=rm[best_other])
         if ours in rm:
             entry["ours_rmse_m"] = rm[ours]
             entry["ratio_to_best_other"] = rm[ours] / rm[best_other] if rm[best_other] > 0 else math.inf
