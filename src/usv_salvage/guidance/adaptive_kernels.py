@@ -270,6 +270,8 @@ def plos_adaptive_step(gstate, gparams, table, ctx, x, y, psi, u, v, r, dt):
     gstate[GS_PA_WAY] = max(gstate[GS_PA_WAY], u)
     delta = lookahead_at(gparams, gstate[GS_PA_WAY], u_d)
     t_h = gparams[GP_PA_HORIZON_SCALE] * design_value(gparams, PA_TIME_CONSTANT, u_d)
+    if u_d > 0.0:
+        t_h += abs(ye) / u_d  # far off the path: long enough to see the approach through
     n_p = max(1, int(t_h / gparams[GP_PA_TSTEP] + 0.5))
     b_max = drift_bound(gparams, gstate, u_d)
     rate = design_value(gparams, PA_YAW_RATE_MAX, u_d) * dt
