@@ -213,3 +213,32 @@ def test_campaign_rows_and_summary_report_safety(tmp_path):
     assert set(res.table["controller"]) == {"predictive"}
     row = replay(tmp_path / "mc", 2)
     assert row["matches_stored"]
+
+
+def test_a_run_of_outliers_does_not_restart_the_target_filter():
+    """Three observations beyond the gate restart the filter only if they agree with each
+    other (the target is elsewhere); three random outliers in a row do not (before: the filter
+    re-started on the third, a metre or more off, and reported 0.06 m of uncertainty)."""
+    ctrl = SalvageController(PAPER_SIM, MissionSettings(workspace_radius_m=6.25))
+    nav = VesselState()
+    t = 0.0
+
+    def see(bearing, rng):
+        nonlocal t
+        t += 0.1
+        out = ctrl.update(t, nav, bearing, rng)
+        d = out.diagnostics
+        return d["target_x_est_m"], d["target_y_est_m"], d["reject_code"]
+
+    truth = (20.0 * math.cos(0.3), 20.0 * math.sin(0.3))
+    for _ in range(30):
+        see(0.3, 20.0)
+    codes = [see(b, r)[2] for b, r in ((2.0, 5.0), (-1.0, 40.0), (3.0, 12.0))]
+    assert codes == [5.0, 5.0, 5.0]
+    x, y, code = see(0.3, 20.0)
+    assert code == 0.0 and math.hypot(x - truth[0], y - truth[1]) < 0.05
+    moved = (25.0 * math.cos(0.35), 25.0 * math.sin(0.35))
+    codes = [see(0.35, 25.0)[2] for _ in range(3)]
+    x, y, _ = see(0.35, 25.0)
+    assert codes[:2] == [5.0, 5.0] and codes[2] == 0.0
+    assert math.hypot(x - moved[0], y - moved[1]) < 0.05

@@ -49,3 +49,18 @@ def test_still_water_target_is_held(boat):
     # held for the last minute, not re-captured at the end of an orbit
     assert all(ph == "holding" for ph in phases[-600:])
     assert np.all(ranges[-600:] <= radius)
+
+
+@pytest.mark.parametrize("boat, run", [("small-boat", 439), ("small-boat", 238),
+                                       ("paper-experiment", 23)])
+def test_campaign_runs_lost_before_are_held(boat, run):
+    """Runs of `montecarlo --seed 0 --boat BOAT` (shipped ranges) that main lost: small-boat 439
+    (the target crept in across the hull at its leeway, every goal candidate of the period
+    predicted contact and the full-astern escape pushed it out of the workspace), 238 (held
+    0.78 m abeam, inside the constraint, where every candidate's minimum clearance was the
+    present one, so the planner kept its choice: contact), paper-experiment 23 (lost after
+    capture). Each is replayed alone (the compiled loop)."""
+    from usv_salvage.campaign.engine import replay
+
+    row = replay(0, run, boat=boat)
+    assert row["captured"] and row["hull_contacts"] == 0 and row["min_hull_clearance_m"] > 0.0

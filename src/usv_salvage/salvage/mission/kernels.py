@@ -3,8 +3,9 @@ wrapper's `update` and the compiled mission loop of campaigns both call `mission
 
 One control period (`mission_step`):
 1. target filter: a constant-velocity Kalman filter of the target's global position and
-   velocity from bearing/range, with a chi-square gate and re-initialisation (as
-   `salvage.estimator.TargetEstimator`, the measurement noise mapped from polar to x/y);
+   velocity from bearing/range, with a chi-square gate and re-initialisation after
+   `est_reinit` consecutive rejected observations that agree with each other (a run of random
+   outliers does not re-start it; the measurement noise mapped from polar to x/y);
 2. water observer: the boat's velocity through the water is integrated with the vessel model
    (the model in relative velocities needs no current) from the propeller speeds the controller
    itself reproduces through `model.actuate_propeller`; what the measured over-ground velocity
@@ -51,9 +52,12 @@ to where the candidate settles (a GOAL policy at its goal pose; an escape at the
 itself), then the settled state held; constraint: the
 hull rectangle's clearance to the target disc (radius + `uncertainty_sigmas` x the position
 standard deviation) never below `clearance_required_m`, checked with a swept bound between
-prediction steps. The lowest cost wins; if every candidate violates the constraint, the one
-with the largest minimum clearance (the escape the boat can actually make). Rollouts stop as
-soon as their partial cost exceeds the best so far (the costs only grow).
+prediction steps. The feasible candidate of lowest cost wins. While none is feasible the search
+widens: the rest of the neighbours (not only this period's two), then the escapes; if every
+candidate violates the constraint, the one whose minimum clearance after the actuator delay is
+largest (what a choice can still change: the present clearance, the same for all, does not
+decide). Rollouts stop as soon as their partial cost exceeds the best feasible one so far (the
+costs only grow).
 """
 
 from __future__ import annotations
@@ -74,6 +78,12 @@ from usv_salvage.salvage.mission.layout import (
     CS_KF_INIT,
     CS_KF_REJ,
     CS_KF_SIG,
+    CS_KF_ZAGE,
+    CS_KF_ZR00,
+    CS_KF_ZR01,
+    CS_KF_ZR11,
+    CS_KF_ZX,
+    CS_KF_ZY,
     CS_KVX,
     CS_KVY,
     CS_KX,
@@ -354,6 +364,7 @@ def kf_predict(cs, q, dt):
     for j in range(4):
         P[0 * 4 + j] += dt * P[2 * 4 + j]
         P[1 * 4 + j] += dt * P[3 * 4 + j]
+    cs[CS_KF_ZAGE] += dt
     qa = q[Q_EST_ACC] ** 2
     dt2 = dt * dt
     for i in range(2):
@@ -361,6 +372,25 @@ def kf_predict(cs, q, dt):
         P[i * 4 + i + 2] += 0.5 * dt2 * dt * qa
         P[(i + 2) * 4 + i] += 0.5 * dt2 * dt * qa
         P[(i + 2) * 4 + i + 2] += dt2 * qa
+
+
+@njit
+def _agrees(cs, zx, zy, r00, r01, r11, gate):
+    """The observation (zx, zy) with covariance r is within `gate` sigmas of the last rejected
+    one carried on at the estimated velocity."""
+    age = cs[CS_KF_ZAGE]
+    a2 = age * age
+    P = cs[CS_P0:CS_P0 + 16]
+    e0 = zx - (cs[CS_KF_ZX] + age * cs[CS_KVX])
+    e1 = zy - (cs[CS_KF_ZY] + age * cs[CS_KVY])
+    s00 = r00 + cs[CS_KF_ZR00] + a2 * P[10]
+    s01 = r01 + cs[CS_KF_ZR01] + a2 * P[11]
+    s11 = r11 + cs[CS_KF_ZR11] + a2 * P[15]
+    det = s00 * s11 - s01 * s01
+    if not det > 0.0:
+        return False
+    d2 = (s11 * e0 * e0 - 2.0 * s01 * e0 * e1 + s00 * e1 * e1) / det
+    return d2 <= gate * gate
 
 
 @njit
@@ -389,7 +419,20 @@ def kf_update(cs, q, ox, oy, bearing, rng):
     sig = math.sqrt(max(d2, 0.0))
     cs[CS_KF_SIG] = sig
     if sig > q[Q_EST_GATE]:
-        cs[CS_KF_REJ] += 1.0
+        # The target was found elsewhere only if the rejected observations agree with each
+        # other (moved on at the estimated velocity, within both observations' noise and the
+        # velocity's uncertainty over the interval): random outliers do not, so a run of them
+        # never re-starts the filter.
+        if cs[CS_KF_REJ] > 0.5 and _agrees(cs, zx, zy, r00, r01, r11, q[Q_EST_GATE]):
+            cs[CS_KF_REJ] += 1.0
+        else:
+            cs[CS_KF_REJ] = 1.0
+        cs[CS_KF_ZX] = zx
+        cs[CS_KF_ZY] = zy
+        cs[CS_KF_ZR00] = r00
+        cs[CS_KF_ZR01] = r01
+        cs[CS_KF_ZR11] = r11
+        cs[CS_KF_ZAGE] = 0.0
         if cs[CS_KF_REJ] >= q[Q_EST_REINIT] - 0.5:
             _kf_init(cs, q, zx, zy, r00, r01, r11, True)
             return True
@@ -526,9 +569,11 @@ def policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, xt, yt, vtx,
     lateral offset is corrected at the goal too), capped at th_u. The boat has no lateral
     thrust, so the velocity is steered with the thrust axis: the heading is the preferred one
     (the desired relative course while moving, the goal heading when slow) tilted towards the
-    velocity error across it, by atan(error / (approach speed + |error along| + |desired
-    speed|)): a crab-angle correction at speed, a turn into a sideways slide at rest; the surge
-    acceleration is the desired acceleration projected on the actual heading."""
+    velocity error across it, by atan(error / (tilt_speed + |error along| + |desired speed|)),
+    tilt_speed the target's leeway scale: a crab-angle correction at speed, a turn into a
+    sideways slide at rest (a drift across the hull of the size the target has turns the bow
+    45 degrees); the surge acceleration is the desired acceleration projected on the actual
+    heading."""
     c = math.cos(psi)
     s = math.sin(psi)
     tau = q[Q_TAU_U]
@@ -741,8 +786,10 @@ def _running_cost(xb, yb, rel_speed, c, q):
 @njit
 def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref, xt, yt, vtx, vty,
             wx, wy, radius_m, sig_p, sig_v, q, p, bound, cost0):
-    """Predicted (objective, minimum clearance, completed) of one candidate policy; cost0: the
-    cost it starts with (the switching cost of leaving the previous choice)."""
+    """Predicted (objective, minimum clearance, minimum clearance after the actuator delay,
+    completed) of one candidate policy; cost0: the cost it starts with (the switching cost of
+    leaving the previous choice). The second minimum leaves out what no choice can change any
+    more (the propellers take `actuator_delay_s` to answer): the fallback's measure."""
     n_steps = int(q[Q_NSTEPS])
     h = q[Q_HORIZON] / n_steps
     L = q[Q_L]
@@ -752,6 +799,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
     xb, yb = body_offset(x, y, psi, xt, yt)
     c_prev = hull_disc_clearance(xb, yb, L, B, radius_m)
     cmin = c_prev
+    cmin_ctrl = BIG
     cost = cost0
     pen = q[Q_W_INF] * max(0.0, c_req - cmin)
     for _k in range(n_steps):
@@ -765,7 +813,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
         x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, wx, wy, h, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi) and math.isfinite(u)
                 and math.isfinite(v) and math.isfinite(r)):
-            return BIG, -BIG, False
+            return BIG, -BIG, -BIG, False
         xt += vtx * h
         yt += vty * h
         xb, yb = body_offset(x, y, psi, xt, yt)
@@ -781,10 +829,12 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
         if c_lb < cmin:
             cmin = c_lb
             pen = q[Q_W_INF] * max(0.0, c_req - cmin)
+        if (_k + 1) * h > q[Q_DELAY] and c_lb < cmin_ctrl:
+            cmin_ctrl = c_lb
         c_prev = c
         cost += h * _running_cost(xb, yb, rel, c, q)
         if cost + pen >= bound:
-            return cost + pen, cmin, False
+            return cost + pen, cmin, cmin_ctrl, False
     # Cost-to-go, from where the boat comes to rest if it brakes now (the rest point: its surge
     # stopped within the planned stopping distance, its sway coasting out over the sway time
     # constant, both through the water) to where the candidate settles (GOAL: its goal pose;
@@ -815,7 +865,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
             ttg += math.pi * q[Q_DSTAR] / q[Q_U_APP]
     c_s = hull_disc_clearance(xs, ys, L, B, radius_m)
     cost += q[Q_TAIL] * _running_cost(xs, ys, 0.0, c_s, q) + q[Q_W_OUT] * ttg
-    return cost + pen, cmin, True
+    return cost + pen, cmin, cmin_ctrl, True
 
 
 @njit
@@ -880,7 +930,8 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
         nb[m, 2] = 0.0
         m += 1
     first = int(cs[CS_REPLANS]) * NEIGHBOURS_PER_PLAN
-    for j in range(min(NEIGHBOURS_PER_PLAN, m)):
+    n_first = min(NEIGHBOURS_PER_PLAN, m)
+    for j in range(n_first):
         i = (first + j) % m
         cand[n, 0] = KIND_GOAL
         cand[n, 1] = nb[i, 0]
@@ -888,62 +939,71 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
         cand[n, 3] = nb[i, 2]
         cand[n, 4] = u_cap
         n += 1
-    n_goal = n
+    # Choice: the feasible candidate of lowest cost; rollouts are cut against the best feasible
+    # one only. Stages, each only while nothing is feasible: the goal candidates of this cycle,
+    # the rest of the neighbours, the escapes; then the fallback: the candidate whose clearance
+    # after the actuator delay (what a choice can still change) is largest.
     best = BIG
     best_i = -1
     best_cmin = -BIG
     best_feas = False
-    # the escape with the largest clearance, in case nothing is feasible
     safest_i = -1
     safest_c = -BIG
+    safest_cmin = -BIG
     rollouts = 0
     c_req = q[Q_C_REQ]
-    for i in range(n_goal):
-        obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
-                                  x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], cs[CS_R_REF], xt, yt,
-                                  vtx, vty, wx, wy, radius_m, sig_p, sig_v, q, p, best, 0.0)
-        rollouts += 1
-        if done and obj < best:
-            best = obj
-            best_i = i
-            best_cmin = cmin
-            best_feas = cmin >= c_req
-        if cmin > safest_c:
-            safest_c = cmin
-            safest_i = i
-    if not best_feas:
-        # Escapes: astern, ahead, turning in place either way (from the present heading).
-        n = n_goal
-        for k in range(4):
-            cand[n, 0] = KIND_HOLD
-            cand[n, 2] = 0.0
-            cand[n, 3] = 0.0
-            if k == 0:
-                cand[n, 1] = psi
-                cand[n, 4] = -q[Q_U_REV]
-            elif k == 1:
-                cand[n, 1] = psi
-                cand[n, 4] = q[Q_U_ESC]
-            else:
-                cand[n, 1] = wrap_angle(psi + (0.5 * math.pi if k == 2 else -0.5 * math.pi))
-                cand[n, 4] = 0.0
-            n += 1
-        for i in range(n_goal, n):
-            obj, cmin, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3], cand[i, 4],
-                                      x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR], cs[CS_R_REF], xt,
-                                      yt, vtx, vty, wx, wy, radius_m, sig_p, sig_v, q, p, BIG, 0.0)
+    lo = 0
+    for stage in range(3):
+        if stage == 1:
+            for j in range(n_first, m):
+                i = (first + j) % m
+                cand[n, 0] = KIND_GOAL
+                cand[n, 1] = nb[i, 0]
+                cand[n, 2] = nb[i, 1]
+                cand[n, 3] = nb[i, 2]
+                cand[n, 4] = u_cap
+                n += 1
+        elif stage == 2:
+            # Escapes: astern, ahead, turning in place either way (from the present heading).
+            for k in range(4):
+                cand[n, 0] = KIND_HOLD
+                cand[n, 2] = 0.0
+                cand[n, 3] = 0.0
+                if k == 0:
+                    cand[n, 1] = psi
+                    cand[n, 4] = -q[Q_U_REV]
+                elif k == 1:
+                    cand[n, 1] = psi
+                    cand[n, 4] = q[Q_U_ESC]
+                else:
+                    cand[n, 1] = wrap_angle(psi + (0.5 * math.pi if k == 2 else -0.5 * math.pi))
+                    cand[n, 4] = 0.0
+                n += 1
+        for i in range(lo, n):
+            obj, cmin, c_ctrl, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3],
+                                              cand[i, 4], x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR],
+                                              cs[CS_R_REF], xt, yt, vtx, vty, wx, wy, radius_m,
+                                              sig_p, sig_v, q, p, best, 0.0)
             rollouts += 1
+            if not done:
+                continue
             if cmin >= c_req and obj < best:
                 best = obj
                 best_i = i
                 best_cmin = cmin
                 best_feas = True
-            if cmin > safest_c:
-                safest_c = cmin
+            if c_ctrl >= BIG:
+                c_ctrl = cmin
+            if c_ctrl > safest_c:
+                safest_c = c_ctrl
                 safest_i = i
-        if not best_feas:
-            best_i = safest_i
-            best_cmin = safest_c
+                safest_cmin = cmin
+        lo = n
+        if best_feas:
+            break
+    if not best_feas:
+        best_i = safest_i
+        best_cmin = safest_cmin
     if best_i < 0:
         best_i = 0
     cs[CS_TH_KIND] = cand[best_i, 0]

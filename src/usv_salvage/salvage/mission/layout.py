@@ -75,6 +75,7 @@ CS_NAMES = (
     "th_kind", "th_psi", "th_d", "th_a", "th_u",
     "last_replan_s", "replans", "rollouts", "plan_cost", "plan_cmin_m", "plan_feasible",
     "mode", "hold_psi", "r_ref",
+    "kf_rej_x", "kf_rej_y", "kf_rej_r00", "kf_rej_r01", "kf_rej_r11", "kf_rej_age_s",
 )
 (
     CS_T_PREV, CS_HAS_T,
@@ -89,6 +90,7 @@ CS_P0 = 6
     CS_TH_KIND, CS_TH_PSI, CS_TH_D, CS_TH_A, CS_TH_U,
     CS_LAST_REPLAN, CS_REPLANS, CS_ROLLOUTS, CS_PLAN_COST, CS_PLAN_CMIN, CS_PLAN_FEAS,
     CS_MODE, CS_HOLD_PSI, CS_R_REF,
+    CS_KF_ZX, CS_KF_ZY, CS_KF_ZR00, CS_KF_ZR01, CS_KF_ZR11, CS_KF_ZAGE,
 ) = range(CS_P0 + 16, len(CS_NAMES))
 N_CS = len(CS_NAMES)
 

@@ -38,6 +38,11 @@ half of what the boat can do, the rest is margin for model error and disturbance
     horizon              = horizon_s, or clamp(1.5 (stopping time from approach speed +
                            (pi/2) / yaw_rate_cap), 10 s, 40 s)
     terminal_distance    = hold_abeam + L + approach x horizon / 2 (planner on inside it)
+    tilt_speed           = the target's leeway scale (0.1 m/s): the heading law tilts the bow
+                           by atan(velocity error across / (tilt_speed + speeds along)), so at
+                           rest a drift of that size across the hull turns it 45 degrees (the
+                           only way a boat without lateral thrust moves sideways); at speed the
+                           crab angle
     tau_sway             = the sway time constant m_v / Y_v at rest (model Jacobian): how far
                            sway the hull cannot control carries it (the planner's rest point)
     stiffness            = lambda(u) = lambda0 + lambda1 |u|, the upper envelope of the model
@@ -62,6 +67,10 @@ from usv_salvage.vessels import capabilities
 from usv_salvage.vessels.layout import P_LAG_S
 
 BEARING_FRAMES = ("global", "body", "body_cw")
+# The drift a floating target has through the water (wind on a person: up to about 0.1 m/s):
+# the prior scale of the target filter's drift estimate, and the velocity error at rest the
+# heading law turns the bow 45 degrees for (`tilt_speed`).
+LEEWAY_PRIOR_MPS = 0.1
 
 
 def _opt_positive(where: str, name: str, value: Any) -> float | None:
@@ -454,7 +463,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "inv11": float(inv[1, 1]),
         "leeway_min_mps": 0.02, "speed_blend_mps": max(u_rev, 1e-3), "go_heading_error_rad": 0.3,
         "w_fov": 0.5, "actuator_delay_s": delay,
-        "tilt_speed_mps": u_app, "leeway_prior_mps": 0.1,
+        "tilt_speed_mps": LEEWAY_PRIOR_MPS, "leeway_prior_mps": LEEWAY_PRIOR_MPS,
         "yaw_accel_max_radps2": fig.yaw_accel_radps2, "accel_max_mps2": fig.surge_accel_mps2,
         "tau_sway_s": fig.sway_time_constant_s,
 
