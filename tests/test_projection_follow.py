@@ -134,3 +134,11 @@ def test_a_figure_eight_is_followed_to_the_end():
     stats = _followed_to_the_end("los", path, 2.0, path.length_m / 2.0 * 1.3, lookahead_m=13.0)
     assert stats["reached_end"] and stats["time_to_end_s"] > 0.9 * path.length_m / 2.0
     assert stats["cte_max_m"] < 25.0  # LOS at 13 m on the tight ends of the loops
+
+
+@pytest.mark.parametrize("make_path", [arc_350, figure_eight])
+def test_plos_adaptive_follows_the_350_degree_arc_and_the_figure_eight_to_the_end(make_path):
+    path = make_path()
+    stats = _followed_to_the_end("plos-adaptive", path, 2.0, path.length_m / 2.0 * 1.3)
+    assert stats["reached_end"] and stats["time_to_end_s"] > 0.9 * path.length_m / 2.0
+    assert stats["cte_max_m"] < 10.0

@@ -258,8 +258,9 @@ class PlosAdaptiveParams(CommonParams):
     _where: ClassVar[str] = "guidance.plos-adaptive"
     step_s: float = _pos(default=PAPER_TSTEP_S)
     substeps: int = field(default=DEFAULT_PLOS_SUBSTEPS, metadata={"check": _int_at_least(1)})
+    # The fair tuning's value (guidance.fairness, docs/guidance/fair_tuning.toml).
     horizon_fraction: float = field(
-        default=0.3, metadata={"check": lambda w, n, v: check_range(w, n, v, 0.01, 10.0)})
+        default=0.198255, metadata={"check": lambda w, n, v: check_range(w, n, v, 0.01, 10.0)})
     newton_step_rad: float = field(
         default=1e-3, metadata={"check": lambda w, n, v: check_range(w, n, v, 1e-6, 0.1)})
 
