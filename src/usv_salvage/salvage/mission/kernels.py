@@ -875,6 +875,21 @@ def _nominal_heading(x, y, xt, yt, q):
 
 
 @njit
+def _add_neighbours(cand, n, nb, m, first, j0, j1, u_cap):
+    """Append neighbours j0..j1-1 of the m in `nb` (goal heading, distance, along offset), taken
+    in the rotation that starts at `first`, as GOAL candidates; returns the new count."""
+    for j in range(j0, j1):
+        i = (first + j) % m
+        cand[n, 0] = KIND_GOAL
+        cand[n, 1] = nb[i, 0]
+        cand[n, 2] = nb[i, 1]
+        cand[n, 3] = nb[i, 2]
+        cand[n, 4] = u_cap
+        n += 1
+    return n
+
+
+@njit
 def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, sig_p, sig_v):
     """Choose the policy for the next period(s): see the module docstring."""
     cand = np.empty((MAX_CANDIDATES, 5))
@@ -931,14 +946,7 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
         m += 1
     first = int(cs[CS_REPLANS]) * NEIGHBOURS_PER_PLAN
     n_first = min(NEIGHBOURS_PER_PLAN, m)
-    for j in range(n_first):
-        i = (first + j) % m
-        cand[n, 0] = KIND_GOAL
-        cand[n, 1] = nb[i, 0]
-        cand[n, 2] = nb[i, 1]
-        cand[n, 3] = nb[i, 2]
-        cand[n, 4] = u_cap
-        n += 1
+    n = _add_neighbours(cand, n, nb, m, first, 0, n_first, u_cap)
     # Choice: the feasible candidate of lowest cost; rollouts are cut against the best feasible
     # one only. Stages, each only while nothing is feasible: the goal candidates of this cycle,
     # the rest of the neighbours, the escapes; then the fallback: the candidate whose clearance
@@ -955,14 +963,7 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
     lo = 0
     for stage in range(3):
         if stage == 1:
-            for j in range(n_first, m):
-                i = (first + j) % m
-                cand[n, 0] = KIND_GOAL
-                cand[n, 1] = nb[i, 0]
-                cand[n, 2] = nb[i, 1]
-                cand[n, 3] = nb[i, 2]
-                cand[n, 4] = u_cap
-                n += 1
+            n = _add_neighbours(cand, n, nb, m, first, n_first, m, u_cap)
         elif stage == 2:
             # Escapes: astern, ahead, turning in place either way (from the present heading).
             for k in range(4):
