@@ -52,8 +52,11 @@ to where the candidate settles (a GOAL policy at its goal pose; an escape at the
 itself), then the settled state held; constraint: the
 hull rectangle's clearance to the target disc (radius + `uncertainty_sigmas` x the position
 standard deviation) never below `clearance_required_m`, checked with a swept bound between
-prediction steps. The feasible candidate of lowest cost wins. While none is feasible the search
-widens: the rest of the neighbours (not only this period's two), then the escapes; if every
+prediction steps, and, after the actuator delay, no surge astern through the water faster than
+the model's stable astern speed (`astern_stable_mps`: beyond it the model's own motion diverges,
+so does any prediction through it). The feasible candidate of lowest cost wins. While none is
+feasible the search widens: the rest of the neighbours (not only this period's two), then
+stand-off goals (half a boat length and a boat length farther out), then the escapes; if every
 candidate violates the constraint, the one whose minimum clearance after the actuator delay is
 largest (what a choice can still change: the present clearance, the same for all, does not
 decide). Rollouts stop as soon as their partial cost exceeds the best feasible one so far (the
@@ -224,6 +227,7 @@ from usv_salvage.salvage.mission.layout import (
     Q_U_APP,
     Q_U_ESC,
     Q_U_REV,
+    Q_U_STABLE,
     Q_U_TRANSIT,
     Q_UNC_SIGMAS,
     Q_W_CLEAR,
@@ -234,7 +238,7 @@ from usv_salvage.salvage.mission.layout import (
     Q_W_VEL,
 )
 
-MAX_CANDIDATES = 16
+MAX_CANDIDATES = 24
 NEIGHBOURS_PER_PLAN = 2
 # Weight of the yaw row against the surge row when the propellers cannot do both this step.
 YAW_PRIORITY = 10.0
@@ -787,9 +791,11 @@ def _running_cost(xb, yb, rel_speed, c, q):
 def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref, xt, yt, vtx, vty,
             wx, wy, radius_m, sig_p, sig_v, q, p, bound, cost0):
     """Predicted (objective, minimum clearance, minimum clearance after the actuator delay,
-    completed) of one candidate policy; cost0: the cost it starts with (the switching cost of
-    leaving the previous choice). The second minimum leaves out what no choice can change any
-    more (the propellers take `actuator_delay_s` to answer): the fallback's measure."""
+    completed, stable) of one candidate policy; cost0: the cost it starts with (the switching
+    cost of leaving the previous choice). The second minimum leaves out what no choice can
+    change any more (the propellers take `actuator_delay_s` to answer): the fallback's measure.
+    `stable`: after that delay the surge through the water never goes astern faster than
+    `astern_stable_mps`."""
     n_steps = int(q[Q_NSTEPS])
     h = q[Q_HORIZON] / n_steps
     L = q[Q_L]
@@ -802,6 +808,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
     cmin_ctrl = BIG
     cost = cost0
     pen = q[Q_W_INF] * max(0.0, c_req - cmin)
+    stable = True
     for _k in range(n_steps):
         psi_d, a_u, _ud, _ye, _ea = policy_command(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v,
                                                    xt, yt, vtx, vty, wx, wy, sig_p, sig_v, q)
@@ -813,7 +820,9 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
         x, y, psi, u, v, r = advance_components(x, y, psi, u, v, r, n_l, n_r, p, wx, wy, h, n_sub)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi) and math.isfinite(u)
                 and math.isfinite(v) and math.isfinite(r)):
-            return BIG, -BIG, -BIG, False
+            return BIG, -BIG, -BIG, False, False
+        if (_k + 1) * h > q[Q_DELAY] and u - (wx * math.cos(psi) + wy * math.sin(psi)) < -q[Q_U_STABLE]:
+            stable = False
         xt += vtx * h
         yt += vty * h
         xb, yb = body_offset(x, y, psi, xt, yt)
@@ -834,7 +843,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
         c_prev = c
         cost += h * _running_cost(xb, yb, rel, c, q)
         if cost + pen >= bound:
-            return cost + pen, cmin, cmin_ctrl, False
+            return cost + pen, cmin, cmin_ctrl, False, stable
     # Cost-to-go, from where the boat comes to rest if it brakes now (the rest point: its surge
     # stopped within the planned stopping distance, its sway coasting out over the sway time
     # constant, both through the water) to where the candidate settles (GOAL: its goal pose;
@@ -865,7 +874,7 @@ def rollout(kind, th_psi, th_d, th_a, th_u, x, y, psi, u, v, r, n_l, n_r, r_ref,
             ttg += math.pi * q[Q_DSTAR] / q[Q_U_APP]
     c_s = hull_disc_clearance(xs, ys, L, B, radius_m)
     cost += q[Q_TAIL] * _running_cost(xs, ys, 0.0, c_s, q) + q[Q_W_OUT] * ttg
-    return cost + pen, cmin, cmin_ctrl, True
+    return cost + pen, cmin, cmin_ctrl, True, stable
 
 
 @njit
@@ -938,8 +947,8 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
             nb[m, 1] = d_star
             nb[m, 2] = 0.0
             m += 1
-    # the warm start re-centred (a = 0) when it has an along offset
-    if cand[base, 3] != 0.0:
+    # the warm start re-centred (a = 0, d = hold_abeam) when it is offset or stands off
+    if cand[base, 3] != 0.0 or cand[base, 2] != d_star:
         nb[m, 0] = cand[base, 1]
         nb[m, 1] = d_star
         nb[m, 2] = 0.0
@@ -961,10 +970,21 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
     rollouts = 0
     c_req = q[Q_C_REQ]
     lo = 0
-    for stage in range(3):
+    for stage in range(4):
         if stage == 1:
             n = _add_neighbours(cand, n, nb, m, first, n_first, m, u_cap)
         elif stage == 2:
+            # Stand-off goals: the warm start's heading and two turned from it, half a boat
+            # length and a boat length farther out (back off, then come in again).
+            for dd in (0.5 * q[Q_L], q[Q_L]):
+                for off in (0.0, -2.0 * q[Q_DPSI], 2.0 * q[Q_DPSI]):
+                    cand[n, 0] = KIND_GOAL
+                    cand[n, 1] = wrap_angle(cand[base, 1] + off)
+                    cand[n, 2] = cand[base, 2] + dd
+                    cand[n, 3] = 0.0
+                    cand[n, 4] = u_cap
+                    n += 1
+        elif stage == 3:
             # Escapes: astern, ahead, turning in place either way (from the present heading).
             for k in range(4):
                 cand[n, 0] = KIND_HOLD
@@ -981,14 +1001,14 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
                     cand[n, 4] = 0.0
                 n += 1
         for i in range(lo, n):
-            obj, cmin, c_ctrl, done = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3],
+            obj, cmin, c_ctrl, done, stable = rollout(cand[i, 0], cand[i, 1], cand[i, 2], cand[i, 3],
                                               cand[i, 4], x, y, psi, u, v, r, cs[CS_NL], cs[CS_NR],
                                               cs[CS_R_REF], xt, yt, vtx, vty, wx, wy, radius_m,
                                               sig_p, sig_v, q, p, best, 0.0)
             rollouts += 1
             if not done:
                 continue
-            if cmin >= c_req and obj < best:
+            if cmin >= c_req and stable and obj < best:
                 best = obj
                 best_i = i
                 best_cmin = cmin

@@ -37,7 +37,7 @@ Q_NAMES = (
     "astern_ratio_right", "inv00", "inv01", "inv10", "inv11",
     "leeway_min_mps", "speed_blend_mps", "go_heading_error_rad", "w_fov", "actuator_delay_s",
     "yaw_accel_max_radps2", "accel_max_mps2", "tilt_speed_mps",
-    "leeway_prior_mps", "tau_sway_s", "thrust_applied",
+    "leeway_prior_mps", "tau_sway_s", "thrust_applied", "astern_stable_mps",
 )
 (
     Q_L, Q_B, Q_RT, Q_RW,
@@ -59,7 +59,7 @@ Q_NAMES = (
     Q_AST_R, Q_INV00, Q_INV01, Q_INV10, Q_INV11,
     Q_LEEWAY_MIN, Q_SPEED_BLEND, Q_GO_HEADING, Q_W_FOV, Q_DELAY,
     Q_ALPHA_MAX, Q_A_MAX, Q_TILT_SPEED,
-    Q_LEEWAY_PRIOR, Q_TAU_V, Q_THRUST_APPLIED,
+    Q_LEEWAY_PRIOR, Q_TAU_V, Q_THRUST_APPLIED, Q_U_STABLE,
 ) = range(len(Q_NAMES))
 N_Q = len(Q_NAMES)
 

@@ -22,7 +22,8 @@ half of what the boat can do, the rest is margin for model error and disturbance
     transit_speed        = transit_speed_mps, or min(0.9 top speed, the speed whose full-reverse
                            stopping distance is 10 L)      (the paper's 10 L rule turned round)
     approach_speed       = approach_speed_mps, or min(transit, the speed stopped within 1 L)
-    reverse_speed        = min(0.5 approach, 0.5 top speed astern)
+    reverse_speed        = min(0.5 approach, 0.5 top speed astern, the fastest astern speed at
+                           which the model's straight motion is stable)
     decel, delay         = a and T of the stopping distance D(v) = v T + v^2 / (2 a) through the
                            full-reverse runs from the approach speed and half of it: decel =
                            ETA x a, delay = T (the propellers' reversal)
@@ -172,6 +173,7 @@ class BoatFigures:
     effect_right: tuple[float, float]
     astern_ratio_left: float
     astern_ratio_right: float
+    astern_stable_mps: float         # fastest astern speed with every model mode decaying
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -230,6 +232,41 @@ def _jacobian_radius(p: np.ndarray, u: float, n: float) -> float:
         xm[j] -= h
         J[:, j] = (_deriv(p, 0.0, *xp, n, n) - _deriv(p, 0.0, *xm, n, n)) / (2.0 * h)
     return float(np.max(np.abs(np.linalg.eigvals(J))))
+
+
+def _max_growth(p: np.ndarray, u: float) -> float:
+    """Largest real part of the eigenvalues of d(u, v, r)'/d(u, v, r) at (u, 0, 0), no thrust."""
+    base = np.array([u, 0.0, 0.0])
+    J = np.empty((3, 3))
+    for j in range(3):
+        h = 1e-6 * max(1.0, abs(base[j]))
+        xp = base.copy()
+        xm = base.copy()
+        xp[j] += h
+        xm[j] -= h
+        J[:, j] = (_deriv(p, 0.0, *xp, 0.0, 0.0) - _deriv(p, 0.0, *xm, 0.0, 0.0)) / (2.0 * h)
+    return float(np.max(np.linalg.eigvals(J).real))
+
+
+def _astern_stable_speed(p: np.ndarray, astern_mps: float) -> float:
+    """Fastest astern speed (<= the top astern speed) up to which straight motion through the
+    water is stable (every mode of the model decays): astern, many hulls' yaw is unstable (the
+    printed model's beyond 0.2 m/s), and a plan through such states is a prediction that
+    diverges within a second, whatever the controller does."""
+    grid = np.linspace(0.0, astern_mps, 41)[1:]
+    lo = 0.0
+    for s in grid:
+        if _max_growth(p, -float(s)) > 0.0:
+            hi = float(s)
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                if _max_growth(p, -mid) > 0.0:
+                    hi = mid
+                else:
+                    lo = mid
+            return lo
+        lo = float(s)
+    return float(astern_mps)
 
 
 def _thrust_effects(p: np.ndarray, vessel: Any
@@ -306,7 +343,8 @@ def _figures(vessel: Any) -> BoatFigures:
                        slip_coef_s=float(slip),
                        stiffness0_1ps=lam0, stiffness1_1pm=lam1,
                        effect_left=el, effect_right=er, astern_ratio_left=al,
-                       astern_ratio_right=ar)
+                       astern_ratio_right=ar,
+                       astern_stable_mps=_astern_stable_speed(p, float(astern)))
 
 
 @lru_cache(maxsize=64)
@@ -413,7 +451,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
     # (propellers reversing) and the deceleration a after it.
     a_fit = u_app * u_app / (4.0 * max(d_stop - 2.0 * d_half, 1e-9))
     delay = max((d_stop - u_app * u_app / (2.0 * a_fit)) / u_app, 0.0)
-    u_rev = min(0.5 * u_app, 0.5 * fig.top_speed_astern_mps)
+    u_rev = min(0.5 * u_app, 0.5 * fig.top_speed_astern_mps, fig.astern_stable_mps)
     decel = eta * a_fit
     r_cap = min(eta * fig.spin_rate_radps, 2.0 * u_app / L)
     alpha = eta * fig.yaw_accel_radps2
@@ -465,7 +503,7 @@ def _derive_cached(vessel: Any, settings: MissionSettings, dt_s: float) -> Deriv
         "w_fov": 0.5, "actuator_delay_s": delay,
         "tilt_speed_mps": LEEWAY_PRIOR_MPS, "leeway_prior_mps": LEEWAY_PRIOR_MPS,
         "yaw_accel_max_radps2": fig.yaw_accel_radps2, "accel_max_mps2": fig.surge_accel_mps2,
-        "tau_sway_s": fig.sway_time_constant_s,
+        "tau_sway_s": fig.sway_time_constant_s, "astern_stable_mps": fig.astern_stable_mps,
 
     }
     missing = set(LY.Q_NAMES) - set(values)
