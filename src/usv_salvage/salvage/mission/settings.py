@@ -220,8 +220,8 @@ def stopping_run(p: np.ndarray, speed: float, n_max: float, dt: float = 0.05
     return math.inf, math.inf
 
 
-def _jacobian_radius(p: np.ndarray, u: float, n: float) -> float:
-    """Largest eigenvalue magnitude of d(u, v, r)'/d(u, v, r) at (u, 0, 0), propellers at n."""
+def _velocity_jacobian(p: np.ndarray, u: float, n: float) -> np.ndarray:
+    """d(u, v, r)'/d(u, v, r) of the model at (u, 0, 0), propellers at n (central differences)."""
     base = np.array([u, 0.0, 0.0])
     J = np.empty((3, 3))
     for j in range(3):
@@ -231,21 +231,17 @@ def _jacobian_radius(p: np.ndarray, u: float, n: float) -> float:
         xp[j] += h
         xm[j] -= h
         J[:, j] = (_deriv(p, 0.0, *xp, n, n) - _deriv(p, 0.0, *xm, n, n)) / (2.0 * h)
-    return float(np.max(np.abs(np.linalg.eigvals(J))))
+    return J
+
+
+def _jacobian_radius(p: np.ndarray, u: float, n: float) -> float:
+    """Largest eigenvalue magnitude of the velocity Jacobian at (u, 0, 0), propellers at n."""
+    return float(np.max(np.abs(np.linalg.eigvals(_velocity_jacobian(p, u, n)))))
 
 
 def _max_growth(p: np.ndarray, u: float) -> float:
-    """Largest real part of the eigenvalues of d(u, v, r)'/d(u, v, r) at (u, 0, 0), no thrust."""
-    base = np.array([u, 0.0, 0.0])
-    J = np.empty((3, 3))
-    for j in range(3):
-        h = 1e-6 * max(1.0, abs(base[j]))
-        xp = base.copy()
-        xm = base.copy()
-        xp[j] += h
-        xm[j] -= h
-        J[:, j] = (_deriv(p, 0.0, *xp, 0.0, 0.0) - _deriv(p, 0.0, *xm, 0.0, 0.0)) / (2.0 * h)
-    return float(np.max(np.linalg.eigvals(J).real))
+    """Largest real part of the eigenvalues of the velocity Jacobian at (u, 0, 0), no thrust."""
+    return float(np.max(np.linalg.eigvals(_velocity_jacobian(p, u, 0.0)).real))
 
 
 def _astern_stable_speed(p: np.ndarray, astern_mps: float) -> float:
