@@ -60,7 +60,7 @@ def main() -> int:
                   out[LY.OUT_TVX], out[LY.OUT_TVY], cs[LY.CS_OBS_WX], cs[LY.CS_OBS_WY],
                   q[LY.Q_RT] + q[LY.Q_UNC_SIGMAS] * sig, sig, K.kf_velocity_std(cs))
 
-        def roll(kind, psi_g, d, a, u_cap, qq=q):
+        def roll(kind, psi_g, d, a, u_cap, qq=q, common=common, p=p):
             return K.rollout(kind, psi_g, d, a, u_cap, *common, qq, p, K.BIG, 0.0)
 
         chosen = (cs[LY.CS_TH_KIND], cs[LY.CS_TH_PSI], cs[LY.CS_TH_D], cs[LY.CS_TH_A], cs[LY.CS_TH_U])

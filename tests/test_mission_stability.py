@@ -13,8 +13,12 @@ import pytest
 from usv_salvage.boat import load_boat
 from usv_salvage.salvage.mission import kernels as K
 from usv_salvage.salvage.mission import layout as LY
-from usv_salvage.salvage.mission.settings import _max_growth, boat_figures, derive
-from usv_salvage.salvage.mission.settings import MissionSettings
+from usv_salvage.salvage.mission.settings import (
+    MissionSettings,
+    _max_growth,
+    boat_figures,
+    derive,
+)
 from usv_salvage.vessels import vessel_preset
 
 
