@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from usv_salvage.batch.mission import mission_loop
-from usv_salvage.campaign.engine import load_definition, run_seed
+from usv_salvage.campaign.engine import load_definition, run_inputs
 from usv_salvage.salvage.mission import kernels as K
 from usv_salvage.salvage.mission import layout as LY
 from usv_salvage.scenarios.base import KIND_HANDLERS
@@ -47,9 +47,7 @@ def main() -> int:
     ap.add_argument("times_s", type=float, nargs="+")
     args = ap.parse_args()
     seed, ranges, fn = load_definition(args.dir)
-    rng = np.random.default_rng(run_seed(seed, args.run_index))
-    sample = ranges.sample(rng)
-    sim_seed = int(rng.integers(0, 2**63 - 1))
+    _, sample, sim_seed = run_inputs(seed, args.run_index, ranges)
     sc = fn.variant(dict(sample))
     for t_s in args.times_s:
         system, (x, y, psi, u, v, r), out = _state_at(sc, sim_seed, t_s)

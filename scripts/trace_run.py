@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from usv_salvage.batch.mission import run_mission_compiled
-from usv_salvage.campaign.engine import load_definition, run_seed
+from usv_salvage.campaign.engine import load_definition, run_inputs
 from usv_salvage.salvage.mission.kernels import hull_disc_clearance
 
 
@@ -40,9 +40,7 @@ def main() -> int:
     args = ap.parse_args()
 
     seed, ranges, fn = load_definition(args.dir)
-    rng = np.random.default_rng(run_seed(seed, args.run_index))
-    sample = ranges.sample(rng)
-    sim_seed = int(rng.integers(0, 2**63 - 1))
+    _, sample, sim_seed = run_inputs(seed, args.run_index, ranges)
     sc = fn.variant(dict(sample))
     run = run_mission_compiled(sc, rng_seed=sim_seed)
     r, d = run.result, run.result.diagnostics

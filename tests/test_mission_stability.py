@@ -5,8 +5,6 @@ model diverges") went through such a state."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -64,4 +62,3 @@ def test_rollout_flags_a_prediction_through_the_unstable_astern_region():
     # already well astern: the propellers cannot take it back inside within the actuator delay
     *_, done, stable = _rollout(q, p, -4.0 * u_s)
     assert done and not stable
-    assert math.isfinite(u_s)

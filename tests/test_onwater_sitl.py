@@ -181,14 +181,13 @@ def test_sitl_trial_records_the_identification_log(tmp_path):
     def cmd(r):
         return r["n_left_cmd_rps"], r["n_right_cmd_rps"]
 
-    # applied = commanded once a command has been held for 0.4 s (five rows); on a loaded machine
-    # (the suite in parallel) SITL's servo report can come a period late: 2 % of those rows may
-    # still show the previous command (make test, 2026-12-24: one row at 0.3 s after a step)
+    # applied = commanded once a command has been held for 0.4 s (five rows): on a loaded machine
+    # (the suite in parallel) SITL's servo report came 0.3 s after a step (make test, 2026-12-24)
     held = [data[k] for k in range(4, len(data)) if len({cmd(data[k - j]) for j in range(5)}) == 1]
     assert len(held) >= 0.5 * len(data)
-    off = [r for r in held if abs(r["n_left_rps"] - r["n_left_cmd_rps"]) > 0.2
-           or abs(r["n_right_rps"] - r["n_right_cmd_rps"]) > 0.2]
-    assert len(off) <= 0.02 * len(held), off[:3]
+    for r in held:
+        assert abs(r["n_left_rps"] - r["n_left_cmd_rps"]) <= 0.2, r
+        assert abs(r["n_right_rps"] - r["n_right_cmd_rps"]) <= 0.2, r
     ahead = [r for r in held if cmd(r) == (7.5, 7.5)]
     assert ahead and max(r["u_mps"] for r in ahead) > 1.0
     report, _ = replay_log(out["log"])

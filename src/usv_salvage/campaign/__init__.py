@@ -14,6 +14,7 @@ from usv_salvage.campaign.engine import (
     rows_equal,
     run_campaign,
     run_chunk,
+    run_inputs,
     run_seed,
 )
 from usv_salvage.campaign.ranges import Ranges, default_ranges_path, load_ranges
@@ -39,6 +40,7 @@ __all__ = [
     "rows_equal",
     "run_campaign",
     "run_chunk",
+    "run_inputs",
     "run_seed",
     "summarize",
     "wilson_interval",

@@ -134,12 +134,18 @@ def _scalar(value: Any) -> Any:
     return json.dumps(value, default=str)
 
 
-def execute_run(campaign_seed: int, run_index: int, ranges: Ranges, run_fn: RunFn) -> dict[str, Any]:
-    """One run, start to row. Exceptions from the run function are recorded, not raised."""
+def run_inputs(campaign_seed: int, run_index: int, ranges: Ranges) -> tuple[int, dict[str, Any], int]:
+    """(stored seed, sampled inputs, simulation seed) of one run: what `execute_run` hands the
+    run function, for tools that re-run a run their own way (scripts/trace_run.py)."""
     seed = run_seed(campaign_seed, run_index)
     rng = np.random.default_rng(seed)
     sample = ranges.sample(rng)
-    sim_seed = int(rng.integers(0, 2**63 - 1))
+    return seed, sample, int(rng.integers(0, 2**63 - 1))
+
+
+def execute_run(campaign_seed: int, run_index: int, ranges: Ranges, run_fn: RunFn) -> dict[str, Any]:
+    """One run, start to row. Exceptions from the run function are recorded, not raised."""
+    seed, sample, sim_seed = run_inputs(campaign_seed, run_index, ranges)
     row: dict[str, Any] = {"run_index": int(run_index), "seed": seed, "sim_seed": sim_seed}
     row.update(sample)
     t0 = time.perf_counter()

@@ -958,8 +958,9 @@ def plan(cs, q, p, t, x, y, psi, u, v, r, xt, yt, vtx, vty, wx, wy, radius_m, si
     n = _add_neighbours(cand, n, nb, m, first, 0, n_first, u_cap)
     # Choice: the feasible candidate of lowest cost; rollouts are cut against the best feasible
     # one only. Stages, each only while nothing is feasible: the goal candidates of this cycle,
-    # the rest of the neighbours, the escapes; then the fallback: the candidate whose clearance
-    # after the actuator delay (what a choice can still change) is largest.
+    # the rest of the neighbours, the stand-off goals, the escapes; then the fallback: the
+    # candidate whose clearance after the actuator delay (what a choice can still change) is
+    # largest.
     best = BIG
     best_i = -1
     best_cmin = -BIG
