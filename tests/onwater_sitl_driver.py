@@ -33,11 +33,17 @@ from usv_salvage.onwater import Datum, load_companion_boat  # noqa: E402
 from usv_salvage.onwater.autopilot import skid_steer_servo_outputs  # noqa: E402
 from usv_salvage.onwater.frames import compass_to_psi  # noqa: E402
 from usv_salvage.onwater.recorder import read_log  # noqa: E402
+from usv_salvage.salvage import in_starboard_workspace  # noqa: E402
 
 HOME = (-35.363261, 149.165230)
 MAV = mavutil.mavlink
 BOOT_SPEEDUP = 20
 MODES = {"guided": 15, "thrust": 0}
+
+
+def _body(x, y, psi, xt, yt):
+    dx, dy = xt - x, yt - y
+    return math.cos(psi) * dx + math.sin(psi) * dy, -math.sin(psi) * dx + math.cos(psi) * dy
 
 
 class Operator:
@@ -250,6 +256,19 @@ def main() -> None:
             out["final_distance_m"] = fig.final_distance_m
             out["captured_at_end"] = fig.captured_at_end
             out["min_distance_m"] = min(math.hypot(t[4] - t[1], t[5] - t[2]) for t in track)
+            def held(rows):
+                inside = [in_starboard_workspace(*t[1:], boat.salvage.workspace_radius_m) for t in rows]
+                return round(sum(map(bool, inside)) / max(len(inside), 1), 3)
+
+            out["held_fraction_last_30s"] = held([t for t in track if t[0] >= track[-1][0] - 30.0])
+            if fig.first_capture_s is not None:
+                out["held_fraction_after_capture"] = held([t for t in track if t[0] >= fig.first_capture_s])
+            # the target in the body frame over the last 20 s (x ahead, y to port), for a failure's message
+            out["end_body_xy"] = [
+                (round(t, 1), *(round(c, 2) for c in _body(x, y, psi, xt, yt)))
+                for t, x, y, psi, xt, yt in track
+                if t >= track[-1][0] - 20.0
+            ][::10]
         if a.get("log") and os.path.exists(a["log"]):
             meta, cycles, _other = read_log(a["log"])
             out["controller"] = meta.get("controller")

@@ -68,6 +68,14 @@ def test_the_default_is_the_predictive_controller_with_mission_settings():
     assert ctrl.derived.values == ref.derived.values
 
 
+def test_guided_output_flies_the_published_stt_unless_something_names_a_controller(tmp_path):
+    assert load_companion_boat("paper-sim", output="guided").controller == "paper"
+    assert load_companion_boat("paper-sim", output="thrust").controller == "predictive"
+    assert load_companion_boat("paper-sim", "predictive", output="guided").controller == "predictive"
+    d = write_boat(tmp_path, 'controller = "predictive"\nworkspace_radius_m = 6.25')
+    assert load_companion_boat(d, output="guided").controller == "predictive"  # the file's choice
+
+
 def test_the_boat_file_or_the_override_chooses_the_published_stt(tmp_path):
     d = write_boat(tmp_path, 'controller = "paper"\nworkspace_radius_m = 6.25\nrapid_speed_mps = 4.0')
     boat = load_companion_boat(d)

@@ -7,9 +7,11 @@ import math
 
 import pytest
 
+from usv_salvage.errors import ParameterError
 from usv_salvage.onwater import CompanionCore, CompanionSettings, CycleInputs, load_companion_boat
+from usv_salvage.onwater.autopilot import AutopilotConfig
 from usv_salvage.onwater.runner import controller_factory_for
-from usv_salvage.types import VesselState
+from usv_salvage.types import ControlOutput, PropellerCommand, VesselState
 
 BOAT = load_companion_boat("paper-sim")
 GUIDED, MANUAL, HOLD = 15, 0, 4
@@ -156,3 +158,42 @@ def test_shutdown_releases_overrides_or_stops():
     engage(c, GUIDED)
     assert c.shutdown().kind == "guided_stop"
     assert core("guided").shutdown().kind == "none"
+
+
+class _Fixed:
+    """A controller that asks for one heading and speed, whatever it sees."""
+
+    def __init__(self, psi_d_rad, u_d_mps, range_m):
+        self.out = ControlOutput(PropellerCommand(0.0, 0.0), psi_d_rad, u_d_mps, "terminal",
+                                 {"target_range_est_m": range_m})
+
+    def update(self, *args, **kwargs):
+        return self.out
+
+
+@pytest.mark.parametrize(
+    "turn_mps,psi_d,u_d,range_m,expected",
+    [
+        (0.0, 1.5, 0.0, 20.0, 0.0),  # default: the boat turns in place, the controller's speed
+        (0.5, 1.5, 0.0, 20.0, 0.5),  # a boat that turns only with way on: ahead while far off heading
+        (0.5, -1.5, -0.2, 20.0, 0.5),
+        (0.5, 0.4, 0.0, 20.0, 0.0),  # within 30 degrees: the controller's own speed
+        (0.5, 1.5, 0.8, 20.0, 0.8),  # already faster
+        (0.5, 1.5, 0.0, 5.0, 0.0),  # the target within a boat length (6 m): never ahead into it
+    ],
+)
+def test_guided_turn_speed_for_a_boat_that_does_not_turn_at_rest(turn_mps, psi_d, u_d, range_m, expected):
+    ap = AutopilotConfig(guided_turn_speed_mps=turn_mps)
+    c = CompanionCore(CompanionSettings(output="guided"), lambda: _Fixed(psi_d, u_d, range_m), 15.0, ap,
+                      length_m=6.0)
+    t = engage(c, GUIDED)
+    out = c.step(inp(t + 0.1, GUIDED))
+    assert out.command.kind == "guided" and out.command.speed_mps == pytest.approx(expected)
+    assert (out.reason == "turning with way on") == (expected != u_d)
+
+
+def test_guided_turn_speed_is_checked():
+    with pytest.raises(ParameterError, match="guided_turn_speed_mps"):
+        AutopilotConfig(guided_turn_speed_mps=-0.1)
+    with pytest.raises(ParameterError, match="guided_turn_speed_mps"):
+        AutopilotConfig.from_mapping({"guided_turn_speed_mps": float("nan")})

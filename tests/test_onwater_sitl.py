@@ -10,9 +10,10 @@ same `--time-scale`: one 0.1 s control period is 25 ms of wall time, which a loa
 machine keeps (figures in docs/decisions.md, "SITL tests"; each test prints the companion's own
 deadline and work figures). The assertions are about behaviour, never about wall time.
 
-The salvage controller is the boat's (paper-sim: the predictive one); env
-USV_SALVAGE_SITL_CONTROLLER=paper (or predictive) passes `--controller` to the companion of the
-guided and thrust tests, to fly the published STT on SITL without doubling the tests' time."""
+The salvage controller is the companion's default for the boat and output (paper-sim: the
+published STT in guided output, the predictive one in thrust output); env
+USV_SALVAGE_SITL_CONTROLLER=predictive (or paper) passes `--controller` to the companion of the
+guided and thrust tests, to fly the other one on SITL without doubling the tests' time."""
 
 from __future__ import annotations
 
@@ -108,13 +109,22 @@ def run_sitl(tmp_path, **args) -> dict:
 
 
 def test_sitl_guided_capture_of_a_drifting_target(tmp_path):
-    out = run_sitl(tmp_path, output="guided")
+    """Guided output, the published STT (the default there): capture, hold and no approach
+    closer than the hull's half beam plus the target's radius. SITL's motorboat turns only with
+    way on (its yaw rate is its speed over a turning circle), so the test sets what the README
+    tells such a boat to set, `guided_turn_speed_mps` (docs/decisions.md, "Guided output flies
+    the published STT", has both controllers' figures on this test)."""
+    ap = tmp_path / "autopilot.toml"
+    ap.write_text("[autopilot]\nguided_turn_speed_mps = 0.5\n")
+    out = run_sitl(tmp_path, output="guided", autopilot=str(ap))
     s = out["summary"]
-    assert out["controller"] == (CONTROLLER or "predictive"), out  # the log names what flew
+    assert out["controller"] == (CONTROLLER or "paper"), out  # the log names what flew
     assert "active" in out["states"] and "released" not in out["states"]
     assert s["commands"].get("set_position_target_local_ned", 0) > 1000
     assert out["first_capture_s"] is not None, out
     assert out["captured_at_end"] and out["final_distance_m"] < 6.25
+    assert out["held_fraction_after_capture"] >= 0.8, out
+    assert out["min_distance_m"] > 0.75 + 0.3, out  # paper-sim's half beam, the target's radius
     report, _ = replay_log(out["log"])
     assert report.identical, report.first_mismatch
 

@@ -65,8 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--controller",
         choices=("predictive", "paper"),
         default=None,
-        help="the salvage controller: predictive (the package's default) or paper (the published "
-        "STT); default: the boat's [salvage] controller, predictive when it names none",
+        help="the salvage controller: predictive or paper (the published STT); default: the "
+        "boat's [salvage] controller, and when it names none, paper for --output guided (ArduPilot "
+        "tracks the STT's heading and speed) and predictive for thrust",
     )
     p.add_argument(
         "--autopilot",
@@ -216,7 +217,7 @@ def cmd_mavlink(args: argparse.Namespace) -> int:
         raise ParameterError("n-max-rps", args.n_max_rps, "only without --boat (the boat gives n_max)",
                              "mavlink")
     else:
-        boat = load_companion_boat(args.boat, args.controller)
+        boat = load_companion_boat(args.boat, args.controller, output)
     if args.autopilot is not None:
         boat = with_autopilot(boat, read_autopilot_file(args.autopilot))
     trial = TrialPlan.from_csv(args.trial) if args.trial is not None else None

@@ -3,7 +3,8 @@
     from usv_salvage.onwater import Companion, CompanionSettings, TargetFeed, load_companion_boat
 
     feed = TargetFeed()                       # or UdpTargetFeed("udp:127.0.0.1:14600")
-    comp = Companion("udpin:0.0.0.0:14550", load_companion_boat("paper-sim"), feed,
+    # a preset or boat dir (its controller, or the output's default) or a load_companion_boat(...)
+    comp = Companion("udpin:0.0.0.0:14550", "paper-sim", feed,
                      CompanionSettings(output="guided"), log_path="run.mcap")
     # perception thread: feed.submit_bearing_range(time.time(), bearing_cw_deg, range_m, time.time())
     comp.run(duration_s=600)

@@ -47,6 +47,9 @@ from typing import Any
 from usv_salvage.errors import ParameterError
 
 WHERE = "autopilot"
+# guided output with `guided_turn_speed_mps` > 0: a heading error beyond this is a turn the boat
+# makes with way on (a rudder boat, or ArduPilot's SITL motorboat, does not turn at rest)
+GUIDED_TURN_ANGLE_RAD = math.radians(30.0)
 STEERING_HIGH = 4500
 THROTTLE_HIGH = 100
 PILOT_STEER_TYPES = (0, 1, 2, 3)
@@ -93,6 +96,10 @@ class AutopilotConfig:
     rc_dead_zone_us: int = _int_field(30, 0, 200)
     pilot_steer_type: int = _int_field(0, 0, 3)
     check_parameters: bool = _bool_field(True)
+    # guided output: the speed ahead asked for while the desired heading is more than
+    # GUIDED_TURN_ANGLE_RAD off, the controller asks for less and the target is more than a boat
+    # length away (0: the boat turns in place)
+    guided_turn_speed_mps: float = _float_field(0.0, 0.0, 5.0)
 
     def __post_init__(self) -> None:
         for f in fields(self):

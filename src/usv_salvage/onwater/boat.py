@@ -128,12 +128,28 @@ def _salvage_settings(cfg: BoatConfig, source: str) -> tuple[str, MissionSetting
     return "paper", ctrl.params
 
 
-def companion_boat_from_config(cfg: BoatConfig, controller: str | None = None) -> CompanionBoat:
+def default_controller(cfg: BoatConfig, output: str | None) -> str | None:
+    """The controller when neither `--controller` nor the file's `[salvage] controller` names
+    one: the published STT for output `guided` (its desired heading and speed are what
+    ArduPilot's own loops track; the predictive controller plans over propeller commands that
+    guided output never sends: docs/decisions.md, "Guided output flies the published STT"),
+    else the boat's (None: predictive)."""
+    if output == "guided" and "controller" not in cfg.salvage:
+        return "paper"
+    return None
+
+
+def companion_boat_from_config(
+    cfg: BoatConfig, controller: str | None = None, output: str | None = None
+) -> CompanionBoat:
     """A `BoatConfig` -> `CompanionBoat` ([salvage] and [autopilot] validated here). `controller`
-    ("predictive" or "paper", e.g. from `--controller`) replaces the file's `[salvage] controller`."""
+    ("predictive" or "paper", e.g. from `--controller`) replaces the file's `[salvage] controller`;
+    without either, `output` chooses (`default_controller`)."""
     import dataclasses
 
     source = cfg.source or cfg.name
+    if controller is None:
+        controller = default_controller(cfg, output)
     if controller is not None:
         if controller not in CONTROLLERS:
             raise ParameterError("controller", controller, f"one of {list(CONTROLLERS)}", "companion")
@@ -149,13 +165,15 @@ def companion_boat_from_config(cfg: BoatConfig, controller: str | None = None) -
 
 
 def load_companion_boat(
-    spec: str | Path | BoatConfig | CompanionBoat, controller: str | None = None
+    spec: str | Path | BoatConfig | CompanionBoat, controller: str | None = None,
+    output: str | None = None,
 ) -> CompanionBoat:
-    """Resolve `--boat` (a CompanionBoat passes through, unless `controller` asks for another)."""
+    """Resolve `--boat` (a CompanionBoat passes through, unless `controller` asks for another).
+    `output` ("guided" or "thrust") chooses the controller when nothing names one."""
     if isinstance(spec, CompanionBoat):
         if controller is None or controller == spec.controller:
             return spec
         raise ParameterError("controller", controller, f"'{spec.controller}', the controller this "
                              "CompanionBoat was built for (load the boat configuration again)", "companion")
-    return companion_boat_from_config(load_boat(spec), controller)
+    return companion_boat_from_config(load_boat(spec), controller, output)
 

@@ -31,7 +31,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from usv_salvage.onwater.autopilot import AutopilotConfig, rc_override_for
+from usv_salvage.angles import wrap_angle
+from usv_salvage.onwater.autopilot import GUIDED_TURN_ANGLE_RAD, AutopilotConfig, rc_override_for
 from usv_salvage.onwater.frames import psi_to_compass
 from usv_salvage.types import ControlOutput, VesselState
 
@@ -209,8 +210,10 @@ class CompanionCore:
         controller_factory: Callable[[], Any],
         n_max_rps: float,
         autopilot: AutopilotConfig | None = None,
+        length_m: float = 0.0,
     ) -> None:
         self.settings = settings
+        self.length_m = float(length_m)  # the hull: guided turns with way on only beyond it
         self.factory = controller_factory
         self.n_max_rps = float(n_max_rps)
         self.autopilot = autopilot if autopilot is not None else AutopilotConfig()
@@ -241,13 +244,17 @@ class CompanionCore:
             motor_right=rc.motor_right,
         )
 
-    def _command_for(self, out: ControlOutput) -> tuple[Command, str]:
+    def _command_for(self, out: ControlOutput, psi_rad: float) -> tuple[Command, str]:
         if out.phase in STOP_PHASES:
             return self.stop_command(), STOP_PHASES[out.phase]
         if self.settings.output == "guided":
-            return Command(
-                "guided", yaw_cw_rad=psi_to_compass(out.psi_d_rad), speed_mps=float(out.u_d_mps)
-            ), ""
+            speed, reason = float(out.u_d_mps), ""
+            turn = self.autopilot.guided_turn_speed_mps
+            far = out.diagnostics.get("target_range_est_m", 0.0) > max(self.length_m, 0.0)
+            if (speed < turn and far
+                    and abs(wrap_angle(out.psi_d_rad - psi_rad)) > GUIDED_TURN_ANGLE_RAD):
+                speed, reason = turn, "turning with way on"
+            return Command("guided", yaw_cw_rad=psi_to_compass(out.psi_d_rad), speed_mps=speed), reason
         return self._rc(out.propellers.n_left_rps, out.propellers.n_right_rps), ""
 
     def _release(self, reason: str, events: list[str]) -> CycleOutputs:
@@ -348,7 +355,7 @@ class CompanionCore:
             return CycleOutputs(
                 "active", self.in_failsafe, self.stop_command(), events=events, controller_reset=reset
             )
-        cmd, reason = self._command_for(out)
+        cmd, reason = self._command_for(out, inp.nav.psi_rad)
         return CycleOutputs("active", reason, cmd, events=events, control=out, controller_reset=reset)
 
     def shutdown(self) -> Command:

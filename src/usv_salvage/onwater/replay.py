@@ -167,6 +167,7 @@ def _core_for(meta: dict[str, Any], boat: CompanionBoat) -> tuple[CompanionCore,
         factory,
         boat.n_max_rps,
         boat.autopilot,
+        boat.vessel.length_m if boat.vessel is not None else 0.0,
     )
     return core, trial, dt_s
 

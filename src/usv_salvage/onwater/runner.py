@@ -29,7 +29,7 @@ from typing import Any
 
 from usv_salvage.errors import ParameterError
 from usv_salvage.onwater.autopilot import AutopilotConfig
-from usv_salvage.onwater.boat import CompanionBoat
+from usv_salvage.onwater.boat import CompanionBoat, load_companion_boat
 from usv_salvage.onwater.clock import Clock, ScaledClock
 from usv_salvage.onwater.core import CompanionCore, CompanionSettings, CycleInputs, CycleOutputs, mode_name
 from usv_salvage.onwater.feed import TargetFeed, TargetObservation
@@ -133,7 +133,7 @@ class Companion:
     def __init__(
         self,
         connect: str | MavlinkLink,
-        boat: CompanionBoat,
+        boat: CompanionBoat | str | Path,
         target: TargetFeed | None,
         settings: CompanionSettings | None = None,
         rate_hz: float = 10.0,
@@ -149,6 +149,8 @@ class Companion:
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 0.5 <= rate_hz <= 100.0):
             raise ParameterError("rate_hz", rate_hz, "a control rate in [0.5, 100] Hz", "companion")
         self.settings = settings if settings is not None else CompanionSettings()
+        if not isinstance(boat, CompanionBoat):  # a preset or boat dir: the output's default controller
+            boat = load_companion_boat(boat, output=self.settings.output)
         self.boat = boat = guided_boat(boat) if self.settings.output == "guided" else boat
         if trial is not None:
             if self.settings.output != "thrust":
@@ -171,6 +173,7 @@ class Companion:
             controller_factory_for(boat, trial, self.period_s),
             boat.n_max_rps,
             boat.autopilot,
+            boat.vessel.length_m if boat.vessel is not None else 0.0,
         )
         # before the link opens: an autopilot streaming into a link nobody reads slows its
         # streams down (ArduPilot does), and the clock starts after the compilation
