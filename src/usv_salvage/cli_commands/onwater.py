@@ -7,12 +7,15 @@ import sys
 from pathlib import Path
 
 MAVLINK_EPILOG = """\
-Controller: the boat's, chosen as in every mission of the package: the predictive mission
-controller (MissionSettings from the boat's [salvage]) unless [salvage] says
+Controller: the one the boat's [salvage] names, as in every mission of the package: the
+predictive mission controller (MissionSettings from the boat's [salvage]) or
 controller = "paper" (the published STT with SalvageParams and the boat's gains);
 --controller overrides the boat file. The flight log records which one ran, with its settings.
-The predictive controller plans with its own inner loop: thrust is its natural output (in guided
-mode the autopilot's loops track its references; see the README's "On the water").
+The predictive controller plans with its own inner loop and propeller commands: thrust is its
+output. In guided mode ArduPilot's loops track a desired heading and speed, which is what the
+published STT gives, so a boat whose [salvage] names no controller flies the STT there (SITL:
+20 of 20 missions held; see the README's "On the water"). A boat that turns only with way on
+sets guided_turn_speed_mps in its [autopilot] section.
 Output modes:
   guided  GUIDED mode; SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED, type_mask 0x9C7) every period
           with the controller's desired heading as yaw and its desired speed as signed vx

@@ -273,6 +273,11 @@ class Companion:
             self.trial_log = TrialLog(self.trial_log_path)
             self.summary.trial_log = str(self.trial_log_path)
         t0 = self.clock.now()
+        if self.trial is not None:
+            what = "the trial plan"
+        else:
+            what = "the published STT" if self.boat.controller == "paper" else "the predictive controller"
+        self._event(t0, f"flying {what} on {self.boat.name} (output {self.settings.output})")
         k = 0
         s = self.summary
         try:
