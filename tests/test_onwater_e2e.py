@@ -355,3 +355,12 @@ def test_cli_sigterm_releases_and_exits_cleanly(tmp_path):
     assert result["rc_received"] > 0
     report, _ = replay_log(log)
     assert report.identical and report.cycles == summary["cycles"]
+
+
+@pytest.mark.parametrize("output,expected", [("guided", "paper"), ("thrust", "predictive")])
+def test_a_preset_name_gets_the_outputs_default_controller(output, expected):
+    world = LockstepWorld(BOAT.vessel, TARGET, initial=VesselState(), environment=CURRENT,
+                          autopilot=BOAT.autopilot)
+    comp = Companion(world.companion_port, "paper-sim", world.feed, CompanionSettings(output=output),
+                     clock=world.clock)
+    assert comp.boat.controller == expected and comp.meta()["controller"] == expected
