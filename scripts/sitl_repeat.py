@@ -23,6 +23,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 FIELDS = ("run", "passed", "controller", "first_capture_s", "final_distance_m", "min_distance_m",
+          "min_hull_clearance_m",
           "held_fraction_after_capture", "held_fraction_last_30s", "captured_at_end")
 
 

@@ -20,14 +20,8 @@ import numpy as np
 
 from usv_salvage.batch.mission import run_mission_compiled
 from usv_salvage.campaign.engine import load_definition, run_inputs
+from usv_salvage.salvage import body_offset
 from usv_salvage.salvage.mission.kernels import hull_disc_clearance
-
-
-def _body(state: np.ndarray, x: float, y: float) -> tuple[float, float]:
-    """The point (x, y) in the boat's body frame (x forward, y to port)."""
-    c, s = math.cos(state[2]), math.sin(state[2])
-    dx, dy = x - state[0], y - state[1]
-    return c * dx + s * dy, -s * dx + c * dy
 
 
 def main() -> int:
@@ -53,7 +47,8 @@ def main() -> int:
     water = np.array([env.current_at(float(tt)) for tt in t])
     cols = {
         "t_s": t, "phase": d["phase_code"],
-        "clearance_m": np.array([hull_disc_clearance(*_body(s, x, y), ves.length_m, ves.beam_m, radius)
+        "clearance_m": np.array([hull_disc_clearance(*body_offset(*s[:3], x, y), ves.length_m, ves.beam_m,
+                                                     radius)
                                  for s, x, y in zip(st, tx, ty, strict=True)]),
         "clearance_est_m": d["hull_clearance_est_m"], "plan_min_clearance_m": d["plan_min_clearance_m"],
         "est_error_m": np.hypot(d["target_x_est_m"] - tx, d["target_y_est_m"] - ty),

@@ -22,6 +22,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import fields
 
 sys.path.insert(0, os.path.dirname(__file__))
 os.environ.setdefault("MAVLINK20", "1")
@@ -33,17 +34,15 @@ from usv_salvage.onwater import Datum, load_companion_boat  # noqa: E402
 from usv_salvage.onwater.autopilot import skid_steer_servo_outputs  # noqa: E402
 from usv_salvage.onwater.frames import compass_to_psi  # noqa: E402
 from usv_salvage.onwater.recorder import read_log  # noqa: E402
-from usv_salvage.salvage import in_starboard_workspace  # noqa: E402
+from usv_salvage.salvage import MissionSettings, body_offset, in_starboard_workspace  # noqa: E402
+from usv_salvage.salvage.mission.kernels import hull_disc_clearance  # noqa: E402
 
 HOME = (-35.363261, 149.165230)
 MAV = mavutil.mavlink
 BOOT_SPEEDUP = 20
 MODES = {"guided": 15, "thrust": 0}
-
-
-def _body(x, y, psi, xt, yt):
-    dx, dy = xt - x, yt - y
-    return math.cos(psi) * dx + math.sin(psi) * dy, -math.sin(psi) * dx + math.cos(psi) * dy
+# the target's disc for the hull clearance: the boat's, else the package's default (a person)
+DEFAULT_TARGET_RADIUS_M = next(f.default for f in fields(MissionSettings) if f.name == "target_radius_m")
 
 
 class Operator:
@@ -256,6 +255,11 @@ def main() -> None:
             out["final_distance_m"] = fig.final_distance_m
             out["captured_at_end"] = fig.captured_at_end
             out["min_distance_m"] = min(math.hypot(t[4] - t[1], t[5] - t[2]) for t in track)
+            radius = getattr(boat.salvage, "target_radius_m", DEFAULT_TARGET_RADIUS_M)
+            out["min_hull_clearance_m"] = min(
+                hull_disc_clearance(*body_offset(*t[1:]), boat.vessel.length_m, boat.vessel.beam_m, radius)
+                for t in track
+            )
             def held(rows):
                 inside = [in_starboard_workspace(*t[1:], boat.salvage.workspace_radius_m) for t in rows]
                 return round(sum(map(bool, inside)) / max(len(inside), 1), 3)
@@ -265,7 +269,7 @@ def main() -> None:
                 out["held_fraction_after_capture"] = held([t for t in track if t[0] >= fig.first_capture_s])
             # the target in the body frame over the last 20 s (x ahead, y to port), for a failure's message
             out["end_body_xy"] = [
-                (round(t, 1), *(round(c, 2) for c in _body(x, y, psi, xt, yt)))
+                (round(t, 1), *(round(c, 2) for c in body_offset(x, y, psi, xt, yt)))
                 for t, x, y, psi, xt, yt in track
                 if t >= track[-1][0] - 20.0
             ][::10]

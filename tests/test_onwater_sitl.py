@@ -109,8 +109,8 @@ def run_sitl(tmp_path, **args) -> dict:
 
 
 def test_sitl_guided_capture_of_a_drifting_target(tmp_path):
-    """Guided output, the published STT (the default there): capture, hold and no approach
-    closer than the hull's half beam plus the target's radius. SITL's motorboat turns only with
+    """Guided output, the published STT (the default there): capture, hold, and the hull
+    rectangle never in contact with the target's disc. SITL's motorboat turns only with
     way on (its yaw rate is its speed over a turning circle), so the test sets what the README
     tells such a boat to set, `guided_turn_speed_mps` (docs/decisions.md, "Guided output flies
     the published STT", has both controllers' figures on this test)."""
@@ -124,7 +124,7 @@ def test_sitl_guided_capture_of_a_drifting_target(tmp_path):
     assert out["first_capture_s"] is not None, out
     assert out["captured_at_end"] and out["final_distance_m"] < 6.25
     assert out["held_fraction_after_capture"] >= 0.8, out
-    assert out["min_distance_m"] > 0.75 + 0.3, out  # paper-sim's half beam, the target's radius
+    assert out["min_hull_clearance_m"] > 0.0, out  # the hull rectangle never touched the target's disc
     report, _ = replay_log(out["log"])
     assert report.identical, report.first_mismatch
 

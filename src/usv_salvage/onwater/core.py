@@ -250,7 +250,7 @@ class CompanionCore:
         if self.settings.output == "guided":
             speed, reason = float(out.u_d_mps), ""
             turn = self.autopilot.guided_turn_speed_mps
-            far = out.diagnostics.get("target_range_est_m", 0.0) > max(self.length_m, 0.0)
+            far = out.diagnostics.get("target_range_est_m", 0.0) > self.length_m
             if (speed < turn and far
                     and abs(wrap_angle(out.psi_d_rad - psi_rad)) > GUIDED_TURN_ANGLE_RAD):
                 speed, reason = turn, "turning with way on"
